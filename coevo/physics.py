@@ -244,9 +244,9 @@ def build(
     m = morph.as_morphology(morphology)
     terrain = resolve_terrain(terrain)
     path = ant_xml_path(xml_file)
-    spec = mujoco.MjSpec.from_file(path)
+    geometry = _geometry(path, m.tobytes(), float(settings.reset_noise_scale))
+    spec = _terrain_spec(path, terrain).copy()
     morph.apply_to_spec(spec, m)
-    geometry = body_geometry(spec.compile(), settings.reset_noise_scale)
     torso = _free_body(spec)
     if morph.is_default(m) and terrain.is_plane:
         spawn_z = float(torso.pos[2])  # ant.xml's 0.75: Ant-v5's spawn, kept for parity
@@ -255,10 +255,38 @@ def build(
         pos = np.array(torso.pos)
         pos[2] = spawn_z
         torso.pos = pos
-    _add_terrain(spec, terrain)
     model = spec.compile()
     z_range = healthy_z_range(settings, geometry.standing_height, _default_standing_height(path))
     return AntModel(model, m, terrain, settings, spawn_z, z_range, geometry)
+
+
+# What ``build`` caches (each a pure function of its key; specs are copied before any edit):
+# parsing the file, a terrain's height field (its ``userdata`` assignment alone takes
+# ~15 ms for a 201 x 1551 field, a spec copy ~1.5 ms) and a body's spawn geometry (a
+# compile and 50 kinematics passes, the same on every terrain: validation builds one
+# body on every terrain). The key's ``TerrainData`` hashes by identity.
+
+
+@lru_cache(maxsize=8)
+def _ant_spec(path: str) -> mujoco.MjSpec:
+    """The parsed file, never edited (``build`` edits copies)."""
+    return mujoco.MjSpec.from_file(path)
+
+
+@lru_cache(maxsize=128)
+def _terrain_spec(path: str, terrain: TerrainData) -> mujoco.MjSpec:
+    """The file with ``terrain`` as its ground, never edited."""
+    spec = _ant_spec(path).copy()
+    _add_terrain(spec, terrain)
+    return spec
+
+
+@lru_cache(maxsize=256)
+def _geometry(path: str, morphology: bytes, noise_scale: float) -> BodyGeometry:
+    """``body_geometry`` of the body ``morphology`` (float64 bytes) compiled alone."""
+    spec = _ant_spec(path).copy()
+    morph.apply_to_spec(spec, np.frombuffer(morphology, dtype=np.float64))
+    return body_geometry(spec.compile(), noise_scale)
 
 
 def _free_body(spec: mujoco.MjSpec):
@@ -317,19 +345,24 @@ def _joint_interval(model: mujoco.MjModel, j: int, s: float, *, in_range: bool) 
 
 
 def _body_points(model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray):
-    """Capsule end points / sphere centres of the ant's geoms, torso frame, and radii."""
-    data.qpos[:] = qpos
-    mujoco.mj_kinematics(model, data)
+    """Capsule end points / sphere centres of the ant's geoms in the torso frame, and
+    their radii, for each configuration ``qpos`` (k, nq): points (k, 2g, 3), radii
+    and geom ids (2g,)."""
     ids = np.flatnonzero(model.geom_bodyid != 0)
-    pos = data.geom_xpos[ids]
-    axis = data.geom_xmat[ids].reshape(-1, 3, 3)[:, :, 2]
+    pos = np.empty((len(qpos), ids.size, 3))
+    axis = np.empty((len(qpos), ids.size, 3))
+    for k, q in enumerate(qpos):
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        pos[k] = data.geom_xpos[ids]
+        axis[k] = data.geom_xmat[ids].reshape(-1, 3, 3)[:, :, 2]
     size = model.geom_size[ids]
     gtype = model.geom_type[ids]
     capsule = gtype == mujoco.mjtGeom.mjGEOM_CAPSULE
     sphere = gtype == mujoco.mjtGeom.mjGEOM_SPHERE
     half = np.where(capsule, size[:, 1], 0.0)[:, None]
     radius = np.where(capsule | sphere, size[:, 0], model.geom_rbound[ids])
-    pts = np.concatenate([pos + axis * half, pos - axis * half])
+    pts = np.concatenate([pos + axis * half, pos - axis * half], axis=1)
     return pts, np.concatenate([radius, radius]), np.concatenate([ids, ids])
 
 
@@ -348,31 +381,32 @@ def body_geometry(model: mujoco.MjModel, noise_scale: float, samples: int = 5) -
     lower_geoms = [model.geom(leg.lower_geom).id for leg in morph.LEGS]
     theta = max_tilt(s)
 
-    def grid(in_range: bool):
+    def grid(in_range: bool) -> np.ndarray:
+        """(samples², nq): hips and ankles swept over their intervals."""
         joints = [(hips, _intervals(hips, in_range)), (ankles, _intervals(ankles, in_range))]
         t = np.linspace(0.0, 1.0, samples)
+        out = []
         for th in t:
             for ta in t:
                 q = base.copy()
                 for (group, (lo, hi)), frac in zip(joints, (th, ta)):
                     q[model.jnt_qposadr[group]] = lo + (hi - lo) * frac
-                yield _body_points(model, data, q)
+                out.append(q)
+        return np.array(out)
 
     def _intervals(group, in_range):
         lo, hi = np.array([_joint_interval(model, j, s, in_range=in_range) for j in group]).T
         return lo, hi
 
-    lowest, reach = 0.0, 0.0
-    for pts, r, _ in grid(in_range=False):
-        norm = np.linalg.norm(pts, axis=1)
-        alpha = np.arccos(np.clip(np.divide(pts[:, 2], norm, out=np.ones_like(norm), where=norm > 0), -1, 1))
-        low = norm * np.cos(np.minimum(np.pi, alpha + theta)) - r
-        lowest = min(lowest, float(low.min()))
-        reach = max(reach, float((norm + r).max()))
-    standing = 0.0
-    for pts, r, ids in grid(in_range=True):
-        legs = np.isin(ids, lower_geoms)
-        standing = max(standing, float(-(pts[legs, 2] - r[legs]).min()))
+    pts, r, _ = _body_points(model, data, grid(in_range=False))
+    norm = np.linalg.norm(pts, axis=2)
+    alpha = np.arccos(np.clip(np.divide(pts[..., 2], norm, out=np.ones_like(norm), where=norm > 0), -1, 1))
+    low = norm * np.cos(np.minimum(np.pi, alpha + theta)) - r
+    lowest = min(0.0, float(low.min()))
+    reach = max(0.0, float((norm + r).max()))
+    pts, r, ids = _body_points(model, data, grid(in_range=True))
+    legs = np.isin(ids, lower_geoms)
+    standing = max(0.0, float(-(pts[:, legs, 2] - r[legs]).min()))
     return BodyGeometry(lowest=lowest, reach=reach, standing_height=standing)
 
 
@@ -385,8 +419,7 @@ def spawn_height(geometry: BodyGeometry, terrain: TerrainData, settings: AntSett
 
 @lru_cache(maxsize=8)
 def _default_standing_height(xml_path: str) -> float:
-    spec = mujoco.MjSpec.from_file(xml_path)
-    return body_geometry(spec.compile(), 0.0).standing_height
+    return body_geometry(_ant_spec(xml_path).copy().compile(), 0.0).standing_height
 
 
 def healthy_z_range(

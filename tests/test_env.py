@@ -136,6 +136,39 @@ def test_default_body_on_plane_keeps_ant_v5_spawn_and_others_follow_the_body():
     assert 0.7 < physics.spawn_height(g, physics.resolve_terrain("flat"), physics.AntSettings()) < 0.85
 
 
+def _model_arrays(model):
+    return {
+        f: np.array(getattr(model, f))
+        for f in dir(model)
+        if not f.startswith("_") and isinstance(getattr(model, f, None), np.ndarray)
+    }
+
+
+@pytest.mark.parametrize("terrain", ["flat", "hills"])
+def test_build_caches_leave_no_trace(terrain):
+    """build caches parsed specs, height fields and spawn geometry: a body built after
+    others, or with other settings, is the model it is when built first and alone."""
+    rng = np.random.default_rng(11)
+    a, b = M.DEFAULT_BOUNDS.sample(rng), M.DEFAULT_BOUNDS.sample(rng)
+    first = physics.build(a, terrain)
+    physics.build(b, terrain)
+    physics.build(b, "rough")
+    again = physics.build(a, terrain)
+    physics._geometry.cache_clear()
+    physics._terrain_spec.cache_clear()
+    physics._ant_spec.cache_clear()
+    fresh = physics.build(a, terrain)
+    for other in (again, fresh):
+        assert other.spawn_z == first.spawn_z
+        assert vars(other.geometry) == vars(first.geometry)
+        arrays = _model_arrays(other.model)
+        for name, value in _model_arrays(first.model).items():
+            assert np.array_equal(value, arrays[name], equal_nan=True), name
+    # the geometry follows the noise scale (a key of its cache)
+    noisy = physics.build(a, terrain, physics.AntSettings(reset_noise_scale=0.3))
+    assert noisy.geometry.lowest < first.geometry.lowest
+
+
 def test_height_field_surface_matches_terrain_data():
     """Row i runs along y, column j along x, heights in metres (TerrainData conventions)."""
     rng = np.random.default_rng(3)
