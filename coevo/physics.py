@@ -526,9 +526,11 @@ REWARD_TERMS = ("reward_forward", "reward_ctrl", "reward_contact", "reward_survi
 
 
 def up_z(qpos: np.ndarray) -> np.ndarray:
-    """(n,) z component of the torso's up axis, from the free joint's quaternion."""
-    w, x, y, z = (qpos[:, 3 + k] for k in range(4))
-    return 1.0 - 2.0 * (x * x + y * y) / (w * w + x * x + y * y + z * z)
+    """(n,) z component of the torso's up axis, from the free joint's quaternion
+    ``(w, x, y, z) = qpos[:, 3:7]``: ``1 - 2 (x² + y²) / (w² + x² + y² + z²)``
+    (the sums left to right)."""
+    sq = np.square(qpos[:, 3:7])
+    return 1.0 - 2.0 * (sq[:, 1] + sq[:, 2]) / np.add.reduce(sq, axis=1)
 
 
 def non_finite(

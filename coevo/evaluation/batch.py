@@ -80,6 +80,7 @@ DEFAULT_MAX_BATCH = 512
 """Most simulations in one ``Batch`` (a larger group is split)."""
 
 _TERM_KEYS = physics.REWARD_TERMS
+assert _TERM_KEYS == ("reward_forward", "reward_ctrl", "reward_contact", "reward_survive")  # _Episodes.terms rows
 
 
 def default_threads() -> int:
@@ -308,7 +309,14 @@ class _Episodes:
     """The episodes of one ``Batch``, as arrays over its n simulations. A control
     step of the simulations ``ids`` is ``act(ids)`` (the controller's forward
     pass into ``ctrl``), ``Batch.step``, then ``advance(ids, error)`` (the
-    environment's ``step`` after the physics, and ``rollout``'s sums)."""
+    environment's ``step`` after the physics, and ``rollout``'s sums).
+
+    Per-step work is Python between batched steps, so it is done in as few numpy
+    calls as the arithmetic allows: every array op runs over all n rows (views
+    of the batch's state and outputs, no gathers) and updates only the running
+    rows through ``where=`` masks; the reward is ``physics.reward_terms``'s
+    arithmetic, operation for operation, with its constant terms (a contact cost
+    of weight 0, a survive term that is not computed) precomputed."""
 
     def __init__(self, b: mjbatch.Batch, ants: Sequence[Any], weights: np.ndarray, seeds: Sequence[int],
                  settings: Any, max_steps: int) -> None:
@@ -319,20 +327,25 @@ class _Episodes:
         self.max_steps = int(max_steps)
         model0 = ants[0].model
         self.qpos, self.qvel, self.ctrl, self.xpos = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl"), b.bind("xpos")
-        self.warn_ids = np.array([int(w) for w in physics.INSTABILITY_WARNINGS])
+        self.qv = _state_view(b, model0)  # (n, nq + nv): qpos then qvel
+        warn = sorted(int(w) for w in physics.INSTABILITY_WARNINGS)
+        contiguous = warn == list(range(warn[0], warn[-1] + 1))
+        self.warn = slice(warn[0], warn[-1] + 1) if contiguous else np.array(warn)
         self.main = model0.body(s.main_body).id if isinstance(s.main_body, str) else int(s.main_body)
         self.dt = model0.opt.timestep * s.frame_skip  # MujocoEnv.dt
         self.brain = controller.unpack(weights)
+        self.rows = np.arange(n)
 
-        # per-simulation constants: the edge (inf on a plane: never), the healthy range, the terrain
+        # per-simulation constants: the edge (only on height fields), the healthy range, the terrain
         self.any_field = any(a.half_size is not None for a in ants)  # else no edge test
         self.half_x = np.array([np.inf if a.half_size is None else a.half_size[0] for a in ants])
         self.half_y = np.array([np.inf if a.half_size is None else a.half_size[1] for a in ants])
         self.z_lo = np.array([a.healthy_z_range[0] for a in ants])
         self.z_hi = np.array([a.healthy_z_range[1] for a in ants])
         # the survive term is healthy * healthy_reward: with a 0 weight and no unhealthy
-        # termination, healthy changes nothing and is not computed
+        # termination, healthy changes nothing and is not computed (all False, as before)
         self.need_healthy = bool(s.terminate_when_unhealthy or s.healthy_reward != 0)
+        self.survive0 = np.zeros(n, dtype=bool) * s.healthy_reward
         index: dict[int, int] = {}  # id(TerrainData) -> its index in self.terrains
         self.terrains: list[Any] = []
         self.terrain_of = np.empty(n, dtype=np.int64)
@@ -345,6 +358,7 @@ class _Episodes:
         self.exact_contacts = s.contact_cost_weight != 0
         self.cfrc = np.zeros((n, model0.nbody if self.exact_contacts else 1, 6))  # zeros: a cost of 0
         self._scratch = mujoco.MjData(model0) if self.exact_contacts else None
+        self.contact0 = self._contact_cost()  # the cost of zero forces (0 with weight 0)
 
         # reset: Env.reset(seed) = seeding, mj_resetData, reset_model (spawn_state, set_state: mj_forward)
         self.ok = np.ones(n, dtype=bool)
@@ -362,92 +376,112 @@ class _Episodes:
         self.active = self.ok.copy()
         self.steps = np.zeros(n, dtype=np.int64)
         self.total = np.zeros(n)
-        self.terms = np.zeros((len(_TERM_KEYS), n))
+        self.terms = np.zeros((len(_TERM_KEYS), n))  # rows in _TERM_KEYS order
         self.final_x = self.qpos[:, 0].copy()
         self.reason = np.full(n, "", dtype=object)
-        self.xy_before = self.xpos[:, self.main, :2].copy()
+        self.x_before = self.xpos[:, self.main, 0].copy()
         self.obs = physics.observation(self.qpos, self.qvel, None, s)
         self.action = np.zeros((n, model0.nu))
+        self.ctrl_cost = np.zeros(n)
+        self.k = 0  # control steps made by every running simulation
         self.window = s.stall_window
         self.x_hist = np.zeros((n, (self.window or 0) + 1))  # ring buffer of x, x_t at t mod (W + 1)
         self.x_hist[:, 0] = self.final_x
 
-    def act(self, ids: np.ndarray) -> None:
-        """One batched forward pass; write the controls of the simulations ``ids``.
+    def _contact_cost(self) -> np.ndarray:
+        """``reward_terms``'s contact cost of ``self.cfrc``."""
+        s = self.settings
+        f = physics.contact_forces(self.cfrc, s)
+        return s.contact_cost_weight * np.sum(np.square(f).reshape(f.shape[0], -1), axis=1)
 
-        The pass runs over all n rows (ended ones too: cheaper than gathering the
-        weights of the running ones, and each row's result is the same bits)."""
-        a = controller.forward_unpacked(self.brain, self.obs)
-        if ids.size == self.n:
-            self.ctrl[:] = a
-            self.action[:] = a
-        else:
-            a = a[ids]
-            self.ctrl[ids] = a
-            self.action[ids] = a
+    def act(self, ids: np.ndarray) -> None:
+        """One batched forward pass; the controls (and ctrl cost) of the running rows.
+
+        The pass runs over all n rows, ended ones too: cheaper than gathering the
+        running ones, each row's result is the same bits, and an ended simulation
+        is not stepped again, so its controls and ctrl cost are never used."""
+        self.action = a = controller.forward_unpacked(self.brain, self.obs)
+        self.ctrl[:] = a
+        # reward_terms's ctrl cost
+        self.ctrl_cost = self.settings.ctrl_cost_weight * np.sum(np.square(a), axis=1)
 
     def advance(self, ids: np.ndarray, error: np.ndarray) -> None:
-        """After ``Batch.step`` of ``ids`` (sorted; ``error``: which of them raised):
-        rewards, terminations and the next observations."""
+        """After ``Batch.step`` of ``ids`` (the running simulations, sorted; ``error``:
+        which of them raised): rewards, terminations and the next observations.
+
+        Every running simulation has made the same number of steps, ``self.k``."""
         s = self.settings
-        sel = slice(None) if ids.size == self.n else ids  # all running: views, no gathers
-        q, v = self.qpos[sel], self.qvel[sel]
-        xy_after = self.xpos[sel, self.main, :2]
-        t = self.steps[sel] + 1
-        self.steps[sel] = t
+        run = self.active  # the rows just stepped
+        q = self.qpos
+        self.k = k = self.k + 1
+        self.steps += run
         if self.exact_contacts:
             for i in ids[~error]:
                 self.b.get_data(int(i), self._scratch)
                 mujoco.mj_rnePostConstraint(self.ants[i].model, self._scratch)
                 self.cfrc[i] = self._scratch.cfrc_ext
-        if self.need_healthy:
-            ground = np.zeros(ids.size)
-            tof = self.terrain_of[sel]
-            for k, terrain in enumerate(self.terrains):
-                if not terrain.is_plane:
-                    on = tof == k
-                    if on.any():
-                        ground[on] = physics.ground_height(terrain, q[on, 0], q[on, 1])
-            healthy = physics.is_healthy(q, v, ground, (self.z_lo[sel], self.z_hi[sel]))
+            contact = self._contact_cost()
         else:
-            healthy = np.zeros(ids.size, dtype=bool)
-        r = physics.reward_terms(
-            self.xy_before[sel], xy_after, self.action[sel], self.cfrc[sel], healthy, dt=self.dt, settings=s
-        )
-        unstable = physics.instability(self.b.warning[:, self.warn_ids, 1][sel]) | error
+            contact = self.contact0
+        healthy = self._healthy() if self.need_healthy else None
+        # reward_terms, operation for operation
+        x_after = self.xpos[:, self.main, 0]
+        forward = (x_after - self.x_before) / self.dt * s.forward_reward_weight
+        survive = self.survive0 if healthy is None else healthy * s.healthy_reward
+        reward = (forward + survive) - (self.ctrl_cost + contact)
+        # terminations: physics's checks, over all rows, kept for the running ones
+        blown = ~(np.isfinite(self.qv).all(axis=1) & np.isfinite(reward))  # physics.non_finite
+        blown |= self.b.warning[:, self.warn, 1].any(axis=1)  # physics.instability: counts since reset
+        if error.any():
+            blown[ids[error]] = True
+        blown &= run
+        flags = {"non_finite": blown}
+        if self.any_field:
+            flags["edge"] = physics.off_edge(q, (self.half_x, self.half_y))
+        if s.terminate_when_unhealthy:
+            flags["unhealthy"] = ~healthy
+        if s.flip_threshold is not None:
+            flags["flipped"] = physics.flipped(q, s)
         if self.window is not None:
             w1 = self.window + 1
-            self.x_hist[ids, t % w1] = q[:, 0]
-            x_then = self.x_hist[ids, (t + 1) % w1]  # x_(t - W) once t >= W
-        else:
-            x_then = q[:, 0]
-        blown = physics.non_finite(q, v, r["reward"], unstable)
-        flags = {
-            "non_finite": blown,
-            "edge": physics.off_edge(q, (self.half_x[sel], self.half_y[sel]) if self.any_field else None),
-            "unhealthy": ~healthy & s.terminate_when_unhealthy,
-            "flipped": physics.flipped(q, s),
-            "stalled": physics.stalled(q[:, 0], x_then, t, s),
-        }
-        self.xy_before[sel] = xy_after
+            x = q[:, 0]
+            self.x_hist[:, k % w1] = x
+            if k >= self.window:  # else physics.stalled is False
+                flags["stalled"] = physics.stalled(x, self.x_hist[:, (k + 1) % w1], k, s)  # x_(k - W)
+        ended = blown.copy()
+        for key, f in flags.items():
+            if key != "non_finite":
+                ended |= f
+        ended &= run
+        self.x_before[:] = x_after
         # a blow-up step adds nothing (the environment reports 0) and keeps the last finite x
-        if blown.any():
-            good = ~blown
-            gi, q, v, r = ids[good], q[good], v[good], {k: x[good] for k, x in r.items()}
-        else:
-            gi = sel
-        self.total[gi] += r["reward"]
-        for c, key in enumerate(_TERM_KEYS):
-            self.terms[c, gi] += r[key]
-        self.final_x[gi] = q[:, 0]
-        self.obs[gi] = physics.observation(q, v, None, s)
-        ended = np.logical_or.reduce(list(flags.values()))
-        truncated = ~ended & (t >= self.max_steps)  # TimeLimit
+        good = run & ~blown
+        np.add(self.total, reward, out=self.total, where=good)
+        np.add(self.terms[0], forward, out=self.terms[0], where=good)
+        np.subtract(self.terms[1], self.ctrl_cost, out=self.terms[1], where=good)
+        if self.exact_contacts:  # else -0 at every step: the sum stays +0
+            np.subtract(self.terms[2], contact, out=self.terms[2], where=good)
+        if healthy is not None:  # else +0 at every step
+            np.add(self.terms[3], survive, out=self.terms[3], where=good)
+        np.copyto(self.final_x, q[:, 0], where=good)
+        np.copyto(self.obs, self.qv[:, 2:], where=good[:, None])  # physics.observation
         if ended.any():
-            self.reason[ids[ended]] = physics.termination_reason(flags)[ended]
-        if truncated.any():
-            self.reason[ids[truncated]] = physics.TIME_LIMIT
-        self.active[ids[ended | truncated]] = False
+            reasons = physics.termination_reason({key: f & run for key, f in flags.items()})
+            self.reason[ended] = reasons[ended]
+        if k >= self.max_steps:  # TimeLimit: every running row is at its last step
+            truncated = run & ~ended
+            self.reason[truncated] = physics.TIME_LIMIT
+            ended |= truncated
+        self.active &= ~ended
+
+    def _healthy(self) -> np.ndarray:
+        q, v = self.qpos, self.qvel
+        ground = np.zeros(self.n)
+        for k, terrain in enumerate(self.terrains):
+            if not terrain.is_plane:
+                on = self.terrain_of == k
+                ground[on] = physics.ground_height(terrain, q[on, 0], q[on, 1])
+        return physics.is_healthy(q, v, ground, (self.z_lo, self.z_hi))
 
     def results(self) -> list:
         out: list = []
@@ -459,6 +493,15 @@ class _Episodes:
             out.append(EpisodeResult(float(self.total[i]), int(self.steps[i]), str(self.reason[i]), terms,
                                      float(self.final_x[i])))
         return out
+
+
+def _state_view(b: mjbatch.Batch, model: mujoco.MjModel) -> np.ndarray:
+    """(n, nq + nv) view of each simulation's qpos then qvel (adjacent in its state row)."""
+    qo, nq = b._component(mujoco.mjtState.mjSTATE_QPOS)
+    vo, nv = b._component(mujoco.mjtState.mjSTATE_QVEL)
+    if vo != qo + nq:  # MuJoCo's state layout (mjtState) puts qvel right after qpos
+        raise RuntimeError(f"mujoco.batch state: qvel at {vo}, not right after qpos ({qo} + {nq})")
+    return b.state[:, qo : qo + nq + nv]
 
 
 def _step(b: mjbatch.Batch, ids: np.ndarray, nstep: int) -> np.ndarray:
