@@ -2,11 +2,13 @@
 against Gymnasium episodes on joblib processes (how the study's code evaluates).
 
     python benchmarks/throughput.py [--population 23] [--steps 1000] [--terrain flat]
-                                    [--threads 0] [--reps 3] [--scaling-steps 300]
+                                    [--threads 0] [--reps 5] [--scaling-steps 300]
                                     [--no-scaling | --scaling-only]
 
-One run on one machine, printed as markdown tables (medians of ``--reps``
-interleaved repetitions: a virtual machine's speed drifts by ±20 %):
+One run on one machine, printed as markdown tables (``--reps`` interleaved
+repetitions; rates are medians, and each ratio is the median of the ratios taken
+within one repetition, with their range: a virtual machine's speed drifts by
+±20 % within minutes):
 
 - **physics limit**: the raw ``mujoco.mj_step`` rate of the same models, one
   thread, replaying the very controls of the evaluated episodes (so the same
@@ -24,10 +26,12 @@ interleaved repetitions: a virtual machine's speed drifts by ±20 %):
 
 Episodes run to ``--steps`` (terminations off) so every row does the same
 physics; the second block runs the study's terminations (stall 300, flip -0.75),
-where episodes end at different steps. Then the scaling with threads (1, 2, ...)
-and population (8, 23, 64), warm, ``--scaling-steps`` long.
+where episodes end at different steps; the third is a trainer's generation, the
+population on two environments (flat, rough) in one ``map``, study terminations.
+Then the scaling with threads (1, 2, ...) and population (8, 23, 64), warm,
+``--scaling-steps`` long.
 
-Not a test (wall times are never asserted); it takes about three minutes. Needs
+Not a test (wall times are never asserted); it takes about six minutes. Needs
 ``joblib`` (not a dependency of coevo).
 """
 
@@ -181,8 +185,12 @@ def batched_rate(jobs: list[Job], threads: int, ev: BatchEvaluator | None = None
 
 
 def median_rates(jobs: list[Job], cores: int, reps: int, lengths: list[int] | None = None,
-                 with_joblib: bool = True) -> dict[str, float]:
-    """Medians over ``reps`` interleaved repetitions (the machine's speed drifts)."""
+                 with_joblib: bool = True) -> dict:
+    """Rates over ``reps`` interleaved repetitions, and each repetition's ratios.
+
+    A virtual machine's speed drifts by ±20 % within minutes, so every ratio is
+    taken within one repetition (its rows run one after the other), and the table
+    gives the median of those paired ratios and their range."""
     raw = RawReplay(jobs, lengths)
     warm_ev = BatchEvaluator(cores, cache_size=2 * len(jobs))
     _, first = batched_rate(jobs, cores, warm_ev)
@@ -197,10 +205,25 @@ def median_rates(jobs: list[Job], cores: int, reps: int, lengths: list[int] | No
         if g is not None:
             rates["joblib"].append(g)
     warm_ev.close()
-    rates["concurrent"] = concurrent_raw_rates(jobs, cores, reps, lengths)
-    out = {k: float(np.median(v)) for k, v in rates.items() if v}
+    concurrent = concurrent_raw_rates(jobs, cores, reps, lengths)
+    arr = {k: np.array(v) for k, v in rates.items() if v}
+    limit = arr["raw"] * cores
+    ratios = {f"{k}/limit": arr[k] / limit for k in ("cold", "warm")}
+    if "joblib" in arr:
+        ratios.update({f"{k}/joblib": arr[k] / arr["joblib"] for k in ("cold", "warm")})
+        ratios["joblib/limit"] = arr["joblib"] / limit
+    out = {k: float(np.median(v)) for k, v in arr.items()}
+    out["concurrent"] = float(np.median(concurrent))
+    out["ratios"] = ratios
     out["mean_steps"] = float(np.mean([r.steps for r in first]))
     return out
+
+
+def _ratio(values: np.ndarray | None) -> str:
+    """Median of paired ratios, and their range."""
+    if values is None:
+        return "n/a"
+    return f"{np.median(values):.2f} ({values.min():.2f}–{values.max():.2f})"
 
 
 def main() -> None:
@@ -212,7 +235,7 @@ def main() -> None:
     ap.add_argument("--scaling-steps", type=int, default=300)
     ap.add_argument("--no-scaling", action="store_true")
     ap.add_argument("--scaling-only", action="store_true")
-    ap.add_argument("--reps", type=int, default=3, help="interleaved repetitions (medians are printed)")
+    ap.add_argument("--reps", type=int, default=5, help="interleaved repetitions (medians are printed)")
     args = ap.parse_args()
     cores = args.threads or default_threads()
 
@@ -234,34 +257,40 @@ def main() -> None:
 
 
 def throughput_tables(args, cores: int) -> None:
+    blocks = []
     jobs = make_jobs(args.population, args.terrain, args.steps, NO_TERMINATIONS)
-    r = median_rates(jobs, cores, args.reps)
+    blocks.append((f"{args.steps} steps, no terminations", median_rates(jobs, cores, args.reps)))
     study_jobs = make_jobs(args.population, args.terrain, args.steps, STUDY_TERMINATIONS)
     lengths = [res.steps for res in BatchEvaluator(cores).map(study_jobs)]
     sr = median_rates(study_jobs, cores, args.reps, lengths)
+    blocks.append((f"study terminations (mean {sr['mean_steps']:.0f} steps)", sr))
+    # a trainer's generation: the population on each of its environments, one map
+    gen_jobs = [j for terrain in ("flat", "rough") for j in
+                make_jobs(args.population, terrain, args.steps, STUDY_TERMINATIONS, seed=7)]
+    lengths = [res.steps for res in BatchEvaluator(cores).map(gen_jobs)]
+    gr = median_rates(gen_jobs, cores, args.reps, lengths)
+    blocks.append((f"generation: {args.population} x (flat, rough), study terminations "
+                   f"(mean {gr['mean_steps']:.0f} steps)", gr))
 
-    print(f"## Throughput (MuJoCo steps per second, policy included; medians of {args.reps} interleaved runs)\n")
+    print(f"## Throughput (MuJoCo steps per second, policy included; {args.reps} interleaved repetitions)\n")
+    print("Rates are medians; ratios are medians of the ratios within each repetition, (min–max).\n")
     print("| episodes | path | steps/s | × physics limit | × joblib+Gymnasium |")
     print("|---|---|---:|---:|---:|")
-    for label, rr in ((f"{args.steps} steps (no terminations)", r),
-                      (f"study terminations (mean {sr['mean_steps']:.0f} steps)", sr)):
+    for label, rr in blocks:
         limit = rr["raw"] * cores
-        gym = rr.get("joblib")
-
-        def row(name, rate):
-            vs = "n/a" if gym is None else f"{rate / gym:.2f}"
-            print(f"| {label} | {name} | {rate:,.0f} | {rate / limit:.2f} | {vs} |")
-
+        q = rr["ratios"]
         print(f"| {label} | raw mj_step, 1 thread | {rr['raw']:,.0f} | {1 / cores:.2f} | |")
         print(f"| {label} | physics limit (1 thread × {cores}) | {limit:,.0f} | 1.00 | |")
         print(f"| {label} | raw mj_step, {cores} processes at once | {rr['concurrent']:,.0f} "
               f"| {rr['concurrent'] / limit:.2f} | |")
-        if gym is None:
+        if "joblib" not in rr:
             print(f"| {label} | joblib + Gymnasium | (joblib not installed) | | |")
         else:
-            row(f"joblib + Gymnasium, {cores} processes", gym)
-        row(f"batched, {cores} threads, cold (builds the models)", rr["cold"])
-        row(f"batched, {cores} threads, warm (cached models)", rr["warm"])
+            print(f"| {label} | joblib + Gymnasium, {cores} processes | {rr['joblib']:,.0f} "
+                  f"| {_ratio(q['joblib/limit'])} | 1.00 |")
+        for kind, what in (("cold", "builds the models"), ("warm", "cached models")):
+            print(f"| {label} | batched, {cores} threads, {kind} ({what}) | {rr[kind]:,.0f} "
+                  f"| {_ratio(q[f'{kind}/limit'])} | {_ratio(q.get(f'{kind}/joblib'))} |")
     print()
 
 
