@@ -9,7 +9,7 @@ known ones.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Generic, Iterator, TypeVar
+from typing import Any, Generic, Iterator, Mapping, TypeVar
 
 T = TypeVar("T")
 
@@ -85,3 +85,15 @@ class Registry(Generic[T]):
 
     def __len__(self) -> int:
         return len(self._entries)
+
+
+def member_config(registry: Registry, adapter: Any, spec: Any) -> Any:
+    """A family member's pydantic config from ``spec``: a config model (as is), a
+    registered name (that member's ``Config()``, its defaults) or a mapping with
+    ``kind`` (validated by ``adapter``, the family's discriminated-union TypeAdapter).
+    Each family's ``*_config`` function is this with its registry and adapter."""
+    if isinstance(spec, str):
+        return registry.get(spec).Config()
+    if isinstance(spec, Mapping):
+        return adapter.validate_python(dict(spec))
+    return spec

@@ -72,6 +72,37 @@ def terrain_list(suite: str | None, terrains: list[str] | None) -> list[str]:
     return [make_terrain(s).name for s in specs]
 
 
+def load_run_config(run_dir: Path, what: str = "--archive") -> RunConfig:
+    """The resolved config a run saved (``config.yaml`` in ``run_dir``); ``what``
+    names the argument in the error."""
+    from coevo.config import load_config, read_config_file
+
+    cfg_path = Path(run_dir) / CONFIG_FILE
+    if not cfg_path.is_file():
+        raise ValueError(f"{what + ' ' if what else ''}{run_dir}: not a run directory (no {CONFIG_FILE})")
+    return load_config(base=read_config_file(cfg_path))
+
+
+@dataclass(frozen=True)
+class LoadedRun:
+    """What ``evaluate``, ``render`` and ``compare`` start from (``load_run``)."""
+
+    archive: Any  # coevo.archive.Archive
+    entry: Any  # its selected ArchiveEntry
+    param_names: list[str]
+    run_dir: Path
+    config: RunConfig
+
+
+def load_run(path: Path, entry: str | int = "last") -> LoadedRun:
+    """An archive entry and the run it came from, from a run directory or its ``archive.json``."""
+    from coevo.archive import load_archive
+
+    arch, names, run_dir = load_archive(Path(path))
+    config = load_run_config(run_dir)
+    return LoadedRun(arch, arch.select(entry), names, run_dir, config)
+
+
 @dataclass
 class TrainerState:
     """Everything besides the optimizer and the archive that a resume needs."""

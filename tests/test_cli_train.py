@@ -6,76 +6,12 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-
-TINY = """
-seed = 3
-[budget]
-generations = {generations}
-[optimizer]
-kind = "xnes"
-sigma0 = 0.05
-popsize = 6
-[env]
-episode_steps = 25
-stall_window = 10
-[training]
-suite = "train"
-terrains = ["flat", "rough:block_size=2,floor_height=0.3"]
-validate_from = {validate_from}
-"""
-
-
-def entry_point() -> list[str]:
-    """The installed ``coevo`` console script next to this Python (else ``python -m coevo.cli``)."""
-    script = Path(sys.executable).parent / "coevo"
-    return [str(script)] if script.is_file() else [sys.executable, "-m", "coevo.cli"]
-
-
-def coevo(*args: str, cwd: Path | None = None, check: bool = True, timeout: float = 300) -> subprocess.CompletedProcess:
-    env = dict(os.environ, COLUMNS="200")
-    p = subprocess.run(
-        [*entry_point(), *args], capture_output=True, text=True, cwd=cwd, env=env, timeout=timeout
-    )
-    if check and p.returncode != 0:
-        raise AssertionError(f"coevo {' '.join(args)} failed ({p.returncode}):\n{p.stdout}\n{p.stderr}")
-    return p
-
-
-def write_tiny(tmp: Path, generations: int = 4, validate_from: int = 0, name: str = "tiny.toml") -> Path:
-    p = tmp / name
-    p.write_text(TINY.format(generations=generations, validate_from=validate_from))
-    return p
-
-
-def metrics(run: Path) -> list[dict]:
-    return [json.loads(l) for l in (run / "metrics.jsonl").read_text().splitlines()]
-
-
-def strip_times(recs: list[dict]) -> list[dict]:
-    return [{k: v for k, v in r.items() if k != "wall_s"} for r in recs]
-
-
-def archive_doc(run: Path) -> tuple[dict, dict]:
-    doc = json.loads((run / "archive.json").read_text())
-    with np.load(run / "archive.npz", allow_pickle=False) as z:
-        arrays = {k: z[k] for k in z.files}
-    return doc, arrays
-
-
-def assert_same_archive(a: Path, b: Path) -> None:
-    da, xa = archive_doc(a)
-    db, xb = archive_doc(b)
-    assert da == db
-    assert xa.keys() == xb.keys()
-    for k in xa:
-        assert np.array_equal(xa[k], xb[k]), k
-
+from clihelpers import archive_doc, assert_same_archive, coevo, entry_point, metrics, strip_times, write_tiny
 
 def test_help_and_version():
     p = coevo("--help")

@@ -40,20 +40,14 @@ def render(
     except gl.NoOffscreenGL as exc:
         raise fail(str(exc), EXIT_NO_GL) from None
     with user_errors():
-        from coevo.archive import load_archive
-        from coevo.config import load_config, read_config_file
         from coevo.terrains import make_terrain
-        from coevo.trainer import CONFIG_FILE
+        from coevo.trainer import load_run
         from coevo.viz import video
         from coevo.viz.report import episode_seeds
 
         video.check_video_path(out, width, height)
-        arch, _, run_dir = load_archive(archive)
-        chosen = arch.select(entry)
-        cfg_path = run_dir / CONFIG_FILE
-        if not cfg_path.is_file():
-            raise ValueError(f"--archive {archive}: the run's {CONFIG_FILE} is missing next to the archive")
-        cfg = load_config(base=read_config_file(cfg_path))
+        run = load_run(archive, entry)
+        chosen, cfg = run.entry, run.config
         data = make_terrain(terrain)
         episode_seed = episode_seeds(cfg.seed, 1)[0] if seed is None else int(seed)
         try:

@@ -48,7 +48,7 @@ from coevo.constraints.base import (
 from coevo.constraints.multiobjective import MultiObjectiveConfig, MultiObjectiveHandler
 from coevo.constraints.penalty import PenaltyConfig, PenaltyHandler, penalty_factor
 from coevo.constraints.repair import RepairConfig, RepairHandler
-from coevo.registry import Registry
+from coevo.registry import Registry, member_config
 
 CONSTRAINTS: Registry[type[ConstraintHandler]] = Registry("constraint handler")
 CONSTRAINTS.register("penalty", PenaltyHandler, "growing linear penalty on bound violation; non-physical bodies not simulated")
@@ -65,11 +65,7 @@ _CONFIG_ADAPTER: TypeAdapter = TypeAdapter(ConstraintConfig)
 
 def constraint_config(spec: BaseModel | Mapping[str, Any] | str) -> BaseModel:
     """A config model from a model, a mapping with ``kind``, or a registered name (defaults)."""
-    if isinstance(spec, str):
-        return CONSTRAINTS.get(spec).Config()
-    if isinstance(spec, BaseModel):
-        return spec
-    return _CONFIG_ADAPTER.validate_python(dict(spec))
+    return member_config(CONSTRAINTS, _CONFIG_ADAPTER, spec)
 
 
 def build_handler(spec: BaseModel | Mapping[str, Any] | str = "penalty") -> ConstraintHandler:

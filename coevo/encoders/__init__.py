@@ -47,7 +47,7 @@ from coevo.encoders.base import (
 from coevo.encoders.cppn import CPPNConfig, CPPNEncoder
 from coevo.encoders.direct import DirectConfig, DirectEncoder
 from coevo.encoders.fixed import FixedConfig, FixedEncoder
-from coevo.registry import Registry
+from coevo.registry import Registry, member_config
 
 ENCODERS: Registry[type[Encoder]] = Registry("encoder")
 ENCODERS.register("direct", DirectEncoder, "one gene per parameter, bounds mapped linearly onto [-0.1, 0.1]")
@@ -62,11 +62,7 @@ _CONFIG_ADAPTER: TypeAdapter = TypeAdapter(EncoderConfig)
 
 def encoder_config(spec: BaseModel | Mapping[str, Any] | str) -> BaseModel:
     """A config model from a model, a mapping with ``kind``, or a registered name (defaults)."""
-    if isinstance(spec, str):
-        return ENCODERS.get(spec).Config()
-    if isinstance(spec, BaseModel):
-        return spec
-    return _CONFIG_ADAPTER.validate_python(dict(spec))
+    return member_config(ENCODERS, _CONFIG_ADAPTER, spec)
 
 
 def build_encoder(spec: BaseModel | Mapping[str, Any] | str = "direct", lower: Any = None,

@@ -39,6 +39,7 @@ a reward of 0 (its terms 0), and never raises.
 
 from __future__ import annotations
 
+import inspect
 from collections import deque
 from typing import Any
 
@@ -48,6 +49,13 @@ from gymnasium import utils
 from gymnasium.envs.mujoco.ant_v5 import DEFAULT_CAMERA_CONFIG, AntEnv
 
 from coevo import physics
+
+
+_ANT_ENV_SETTINGS = tuple(
+    k for k in physics.AntSettings.model_fields
+    if k in inspect.signature(AntEnv.__init__).parameters and k != "healthy_z_range"
+)
+"""The settings Ant-v5's constructor takes too (the healthy range it gets is the body's)."""
 
 
 class TerrainAntEnv(AntEnv):
@@ -77,42 +85,16 @@ class TerrainAntEnv(AntEnv):
         spawn_margin: float = 0.02,
         **kwargs: Any,
     ):
-        settings = physics.AntSettings(
-            frame_skip=frame_skip,
-            forward_reward_weight=forward_reward_weight,
-            ctrl_cost_weight=ctrl_cost_weight,
-            contact_cost_weight=contact_cost_weight,
-            healthy_reward=healthy_reward,
-            main_body=main_body,
-            terminate_when_unhealthy=terminate_when_unhealthy,
-            healthy_z_range=healthy_z_range,
-            contact_force_range=contact_force_range,
-            reset_noise_scale=reset_noise_scale,
-            exclude_current_positions_from_observation=exclude_current_positions_from_observation,
-            include_cfrc_ext_in_observation=include_cfrc_ext_in_observation,
-            stall_window=stall_window,
-            stall_distance=stall_distance,
-            flip_threshold=flip_threshold,
-            spawn_margin=spawn_margin,
-        )
+        given = dict(locals())  # this call's keywords (read before anything else is bound)
+        settings = physics.AntSettings(**{k: given[k] for k in physics.AntSettings.model_fields})
         self.settings = settings
         # built before AntEnv.__init__, which calls _initialize_simulation
         self.ant = physics.build(morphology, terrain, settings, xml_file)
         super().__init__(
             xml_file=xml_file,
-            frame_skip=frame_skip,
             default_camera_config=default_camera_config,
-            forward_reward_weight=forward_reward_weight,
-            ctrl_cost_weight=ctrl_cost_weight,
-            contact_cost_weight=contact_cost_weight,
-            healthy_reward=healthy_reward,
-            main_body=main_body,
-            terminate_when_unhealthy=terminate_when_unhealthy,
             healthy_z_range=self.ant.healthy_z_range,
-            contact_force_range=contact_force_range,
-            reset_noise_scale=reset_noise_scale,
-            exclude_current_positions_from_observation=exclude_current_positions_from_observation,
-            include_cfrc_ext_in_observation=include_cfrc_ext_in_observation,
+            **{k: given[k] for k in _ANT_ENV_SETTINGS},
             **kwargs,
         )
         # AntEnv pickles its own positional arguments; record ours instead

@@ -16,15 +16,16 @@ the blow-up step, and ``final_x`` is the torso's x after the last finite step.
 Bad arguments (a non-physical morphology, an unknown terrain, wrong weight shape)
 raise ValueError, naming the argument.
 
-Models are not cached: building a body (two MjSpec compiles) takes ~11 ms on the
-plane and ~30 ms on a 201 x 1551 height field, against 0.5-0.8 s for a
-1000-step episode, and a trainer rarely simulates the same (body, terrain) twice.
+Models are not cached here: building a body takes ~5 ms on the plane and ~10 ms
+on a 201 x 1551 height field (``physics.build`` caches the parsed file, each
+terrain's height field and each body's spawn geometry), against 0.5-0.8 s for a
+1000-step episode.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -60,6 +61,7 @@ def rollout(
     seed: int,
     env_kwargs: Mapping[str, Any] | None = None,
     max_steps: int = 1000,
+    on_step: Callable[[Any, float | None], None] | None = None,
 ) -> EpisodeResult:
     """Run one episode and return its ``EpisodeResult``.
 
@@ -70,6 +72,9 @@ def rollout(
         seed: the environment's reset seed.
         env_kwargs: further ``coevo/TerrainAnt-v0`` keywords (``AntSettings`` fields).
         max_steps: control steps before truncation (reason ``"time_limit"``).
+        on_step: called as ``on_step(env, None)`` after the reset and
+            ``on_step(env, reward)`` after every step (``env``: the unwrapped
+            environment, whose ``data`` is the state then), e.g. to record states.
     """
     import gymnasium
 
@@ -89,6 +94,8 @@ def rollout(
     )
     try:
         obs, info = env.reset(seed=int(seed))
+        if on_step is not None:
+            on_step(env.unwrapped, None)
         total = 0.0
         terms = {k: 0.0 for k in physics.REWARD_TERMS}
         final_x = float(info["x_position"])
@@ -97,6 +104,8 @@ def rollout(
         while True:
             action = controller.forward_unpacked(brain, obs[None])[0]
             obs, reward, terminated, truncated, info = env.step(action)
+            if on_step is not None:
+                on_step(env.unwrapped, float(reward))
             steps += 1
             total += float(reward)
             for k in terms:

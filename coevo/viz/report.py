@@ -33,7 +33,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -138,15 +138,13 @@ def build_report(
         progress: ``progress(step, done, total)`` callback.
     """
     from coevo.archive import load_archive
-    from coevo.config import load_config, read_config_file
     from coevo.morphology import DEFAULT_MORPHOLOGY
-    from coevo.trainer import CONFIG_FILE, bounds_arrays, terrain_list
+    from coevo.trainer import bounds_arrays, load_run_config, terrain_list
     from coevo.viz import plots
 
     run_dir = Path(run_dir)
     out = Path(out_dir) if out_dir is not None else run_dir / "report"
-    if not (run_dir / CONFIG_FILE).is_file():
-        raise ValueError(f"{run_dir}: not a run directory (no {CONFIG_FILE})")
+    cfg = load_run_config(run_dir, what="")
     if episodes < 1:
         raise ValueError(f"--episodes must be >= 1 (got {episodes})")
     if max_envs is not None and max_envs < 0:
@@ -154,7 +152,6 @@ def build_report(
     for s in evaluate_suites:
         if s not in SUITE_NAMES:
             raise ValueError(f"--evaluate-suite {s!r}: unknown; known: {', '.join(SUITE_NAMES)}")
-    cfg = load_config(base=read_config_file(run_dir / CONFIG_FILE))
     lower, upper = bounds_arrays(cfg)
     records = load_metrics(run_dir)
     arch, names, _ = load_archive(run_dir)

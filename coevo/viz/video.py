@@ -58,36 +58,28 @@ def record(
     env_kwargs: Mapping[str, Any] | None = None,
     max_steps: int = 1000,
 ) -> Recording:
-    """Run one episode (the rollout's) and keep its states."""
-    import gymnasium
+    """Run one episode (``rollout``'s, through its ``on_step`` hook) and keep its states."""
+    from coevo.evaluation.rollout import rollout
 
-    import coevo  # noqa: F401  (registers the environment)
-    from coevo import controller
-    from coevo.envs.terrain_ant import episode_reason
-    from coevo.evaluation.rollout import ENV_ID
+    states: list[np.ndarray] = []
+    rewards: list[float] = []
+    last: list[np.ndarray] = []
+    dt: list[float] = []
 
-    brain = controller.unpack(np.asarray(weights, dtype=np.float64).reshape(-1))
-    env = gymnasium.make(ENV_ID, morphology=morphology, terrain=terrain, max_episode_steps=int(max_steps), **dict(env_kwargs or {}))
-    try:
-        obs, _ = env.reset(seed=int(seed))
-        data = env.unwrapped.data
-        states, rewards = [], []
-        last = data.qpos.copy()
-        while True:
-            action = controller.forward_unpacked(brain, obs[None])[0]
-            obs, reward, terminated, truncated, info = env.step(action)
-            q = data.qpos.copy()
-            if np.all(np.isfinite(q)):
-                last = q
-            states.append(last)  # a blow-up shows the last finite state
-            rewards.append(float(reward))
-            reason = episode_reason(terminated, truncated, info)
-            if reason is not None:
-                break
-        dt = float(env.unwrapped.dt)
-    finally:
-        env.close()
-    return Recording(np.array(states), np.array(rewards), reason, dt)
+    def keep(env: Any, reward: float | None) -> None:
+        q = env.data.qpos.copy()
+        if reward is None:  # the reset
+            last.append(q)
+            dt.append(float(env.dt))
+            return
+        if np.all(np.isfinite(q)):
+            last[0] = q
+        states.append(last[0])  # a blow-up shows the last finite state
+        rewards.append(reward)
+
+    result = rollout(morphology, weights, terrain, seed=seed, env_kwargs=env_kwargs, max_steps=max_steps,
+                     on_step=keep)
+    return Recording(np.array(states), np.array(rewards), result.reason, dt[0])
 
 
 def check_video_path(path: str | Path, width: int, height: int) -> Path:

@@ -10,7 +10,6 @@ check that none is left.
 
 from __future__ import annotations
 
-import json
 import os
 import secrets
 import shutil
@@ -24,54 +23,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from clihelpers import assert_same_run, coevo, metrics, tiny_config
 
 from coevo.evaluation.ray_backend import INSTALL_HINT, split_contiguous
 
 pytestmark = pytest.mark.ray
 
-TINY = """
-seed = 5
-[budget]
-generations = 4
-[optimizer]
-kind = "xnes"
-sigma0 = 0.05
-popsize = 6
-[env]
-episode_steps = 25
-stall_window = 10
-[training]
-terrains = ["flat", "rough:block_size=2,floor_height=0.3"]
-validate_from = 0
-"""
+TINY = tiny_config(seed=5)
 
 
-# ---------------------------------------------------------------- helpers (as tests/test_cli_train.py)
-
-
-def entry_point() -> list[str]:
-    script = Path(sys.executable).parent / "coevo"
-    return [str(script)] if script.is_file() else [sys.executable, "-m", "coevo.cli"]
-
-
-def coevo(*args: str, env: dict | None = None, check: bool = True, timeout: float = 300) -> subprocess.CompletedProcess:
-    p = subprocess.run([*entry_point(), *args], capture_output=True, text=True, env=env, timeout=timeout)
-    if check and p.returncode != 0:
-        raise AssertionError(f"coevo {' '.join(args)} failed ({p.returncode}):\n{p.stdout}\n{p.stderr}")
-    return p
-
-
-def metrics(run: Path) -> list[dict]:
-    return [{k: v for k, v in json.loads(l).items() if k != "wall_s"} for l in (run / "metrics.jsonl").read_text().splitlines()]
-
-
-def assert_same_run(a: Path, b: Path) -> None:
-    assert metrics(a) == metrics(b)
-    assert json.loads((a / "archive.json").read_text()) == json.loads((b / "archive.json").read_text())
-    with np.load(a / "archive.npz", allow_pickle=False) as za, np.load(b / "archive.npz", allow_pickle=False) as zb:
-        assert sorted(za.files) == sorted(zb.files)
-        for k in za.files:
-            assert np.array_equal(za[k], zb[k]), k
+# ---------------------------------------------------------------- helpers
 
 
 def marked_processes(marker: str) -> list[int]:

@@ -71,7 +71,7 @@ def test_bad_input_is_one_line_exit_2(tiny_run, tmp_path):
 
 @pytest.mark.skipif(ctypes.util.find_library("OSMesa") is not None, reason="OSMesa is installed here")
 def test_missing_backend_says_what_is_missing(tiny_run, tmp_path):
-    p = coevo("render", "-a", str(tiny_run), "-o", str(tmp_path / "x.mp4"), check=False, env={"MUJOCO_GL": "osmesa"})
+    p = coevo("render", "-a", str(tiny_run), "-o", str(tmp_path / "x.mp4"), check=False, extra_env={"MUJOCO_GL": "osmesa"})
     assert p.returncode == 3
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and "libOSMesa not found" in lines[0] and "MUJOCO_GL" in lines[0]
