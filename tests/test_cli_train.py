@@ -74,6 +74,27 @@ def test_evaluate_on_the_archive(tiny_run: Path):
     assert all(np.isfinite(r["score"]) for r in rows)
 
 
+def test_evaluate_gives_the_reference_episodes_whatever_the_threads(tiny_run: Path):
+    """coevo evaluate runs on the batched evaluator: its returns are the Gymnasium
+    environment's (rollout) for the entry, seeds and settings, with 1 or 2 threads."""
+    from coevo.evaluation.rollout import rollout
+    from coevo.trainer import child_seed, int_seed, load_run
+
+    args = ("evaluate", "--archive", str(tiny_run), "--terrain", "rough:block_size=2,floor_height=0.3",
+            "--episodes", "2", "--json")
+    one = json.loads(coevo(*args, "--workers", "1").stdout)["groups"]["terrains"]["scores"]
+    two = json.loads(coevo(*args, "--workers", "2").stdout)["groups"]["terrains"]["scores"]
+    assert one == two
+    run = load_run(tiny_run, "last")
+    root = np.random.SeedSequence(run.config.seed)
+    expected = [
+        rollout(run.entry.morphology, run.entry.weights, one[0]["terrain"], seed=int_seed(child_seed(root, 100, k)),
+                env_kwargs=run.config.env.env_kwargs(), max_steps=run.config.env.episode_steps).total_return
+        for k in range(2)
+    ]
+    assert one[0]["returns"] == expected
+
+
 def test_resolved_config_reproduces_the_run(tiny_run: Path, tmp_path: Path):
     coevo("train", "--config", str(tiny_run / "config.yaml"), "--out", str(tmp_path / "again"), "--workers", "1")
     assert strip_times(metrics(tiny_run)) == strip_times(metrics(tmp_path / "again"))

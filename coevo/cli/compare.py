@@ -17,17 +17,12 @@ CACHE_NAME = "evaluation-{suite}.json"
 def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, workers: int, evaluate: bool) -> dict:
     """One run's row: the generalist's scores per suite (evaluated once, cached in the
     run directory as ``evaluation-<suite>.json``) and what the run spent."""
-    import numpy as np
-
-    from coevo.archive import load_archive
-    from coevo.config import load_config, read_config_file
     from coevo.evaluation.suite import TerrainScore, summarise
-    from coevo.trainer import CONFIG_FILE, METRICS_FILE
+    from coevo.trainer import METRICS_FILE, load_run
     from coevo.evaluation.cache import episode_seeds, evaluate_terrains, suite_terrains
 
-    arch, _, rdir = load_archive(run_dir)
-    chosen = arch.select(entry)
-    cfg = load_config(base=read_config_file(rdir / CONFIG_FILE))
+    run = load_run(run_dir, entry)
+    arch, chosen, rdir, cfg = run.archive, run.entry, run.run_dir, run.config
     spent = {"generations": 0, "evaluations": 0, "env_steps": 0}
     mpath = rdir / METRICS_FILE
     if mpath.is_file():
@@ -66,7 +61,7 @@ def compare(
     suite: list[str] = typer.Option([], "--suite", help="train (interpolation) and/or test (extrapolation); default both."),
     entry: str = typer.Option("last", "--entry", help="Which archive entry of each run: last (the generalist), best, or N."),
     episodes: int = typer.Option(1, "--episodes", "-n", help="Episodes per environment."),
-    workers: int = typer.Option(0, "--workers", "-w", help="Worker processes (0: one per core)."),
+    workers: int = typer.Option(0, "--workers", "-w", help="Simulation threads (0: one per core). Results do not depend on it."),
     no_evaluate: bool = typer.Option(False, "--no-evaluate", help="Only use cached evaluations."),
     as_json: bool = typer.Option(False, "--json", help="One JSON document."),
 ) -> None:

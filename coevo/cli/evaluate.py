@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -18,7 +16,7 @@ def evaluate(
     suite: list[str] = typer.Option([], "--suite", help="Built-in suite: train (interpolation), test (extrapolation). Repeatable."),
     terrain: list[str] = typer.Option([], "--terrain", "-t", help="A terrain spec, e.g. rough:block_size=2,floor_height=0.4. Repeatable."),
     episodes: int = typer.Option(1, "--episodes", "-n", help="Episodes per environment (different reset seeds)."),
-    workers: int = typer.Option(0, "--workers", "-w", help="Worker processes (0: one per core)."),
+    workers: int = typer.Option(0, "--workers", "-w", help="Simulation threads (0: one per core). Results do not depend on it."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document instead of tables."),
 ) -> None:
     """Scores per environment, mean and std; interpolation vs extrapolation when both suites are given."""
@@ -29,19 +27,13 @@ def evaluate(
     with user_errors():
         import numpy as np
 
-        from coevo.archive import load_archive
-        from coevo.config import load_config, read_config_file
-        from coevo.evaluation.pool import LocalEvaluator
+        from coevo.evaluation.backends import make_evaluator
         from coevo.evaluation.suite import score_entry, summarise
         from coevo.terrains import SUITES, get_suite, make_terrain
-        from coevo.trainer import CONFIG_FILE, child_seed, int_seed, terrain_list
+        from coevo.trainer import child_seed, int_seed, load_run, terrain_list
 
-        arch, names, run_dir = load_archive(archive)
-        chosen = arch.select(entry)
-        cfg_path = run_dir / CONFIG_FILE
-        if not cfg_path.is_file():
-            raise ValueError(f"--archive {archive}: the run's {CONFIG_FILE} is missing next to the archive")
-        cfg = load_config(base=read_config_file(cfg_path))
+        run = load_run(archive, entry)
+        chosen, names, cfg = run.entry, run.param_names, run.config
         groups: dict[str, list[str]] = {}
         for s in suite:
             if s not in SUITES:
@@ -53,7 +45,7 @@ def evaluate(
             groups["training"] = terrain_list(cfg.training.suite, cfg.training.terrains)
         root = np.random.SeedSequence(cfg.seed)
         seeds = [int_seed(child_seed(root, 100, k)) for k in range(episodes)]
-        ev = LocalEvaluator(workers or os.cpu_count() or 1)
+        ev = make_evaluator("batch", workers)  # the same results as the trainer's evaluation, on every backend
         try:
             results = {
                 g: score_entry(

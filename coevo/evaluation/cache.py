@@ -82,10 +82,10 @@ def evaluate_terrains(
     progress: Progress | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Scores of ``entry`` on ``terrains``: cached ones from ``cache_path``, the rest
-    evaluated (``score_entry``, ``workers`` processes) and added to the cache as
-    they finish. Returns ``{terrain: {"score", "returns"}}`` for every cached or
+    evaluated (``score_entry`` on the batched evaluator, ``workers`` threads, 0: one
+    per core) and added to the cache as they finish (a few terrains at a time). Returns ``{terrain: {"score", "returns"}}`` for every cached or
     evaluated terrain."""
-    from coevo.evaluation.pool import LocalEvaluator
+    from coevo.evaluation.backends import make_evaluator
     from coevo.evaluation.suite import score_entry
 
     key = cache_key(entry_digest(entry.morphology, entry.weights, entry.penalty), env_kwargs, episode_steps, seeds)
@@ -93,11 +93,11 @@ def evaluate_terrains(
     todo = [t for t in terrains if t not in cached]
     if not todo:
         return cached
-    chunk = max(1, workers)
     total = len(todo)
     if progress is not None:
         progress("evaluate", 0, total)
-    ev = LocalEvaluator(workers)
+    ev = make_evaluator("batch", workers)
+    chunk = 4 * ev.threads  # terrains per batch: enough simulations to fill the threads
     try:
         for k in range(0, total, chunk):
             part = todo[k : k + chunk]
