@@ -74,7 +74,7 @@ from mujoco import batch as mjbatch
 from coevo import controller, physics
 from coevo import morphology as morph
 from coevo.evaluation.pool import Job, invalid_model_result, run_job
-from coevo.evaluation.rollout import EpisodeResult, rollout
+from coevo.evaluation.rollout import EpisodeResult
 
 DEFAULT_MAX_BATCH = 512
 """Most simulations in one ``Batch`` (a larger group is split)."""
