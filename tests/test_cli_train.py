@@ -180,6 +180,23 @@ def test_bad_files_and_arguments(tmp_path: Path):
     assert p.returncode != 0 and "--workers" in p.stderr
 
 
+@pytest.mark.parametrize("gl", ["bogus", "osmesa"])
+@pytest.mark.parametrize("command", [["train", "--set", "budget.generations=1"], ["evaluate", "--archive", "."]])
+def test_a_mujoco_gl_that_cannot_load_gives_one_line(tmp_path: Path, gl: str, command: list[str]):
+    """import mujoco fails under a MUJOCO_GL it cannot load: one line, exit 2, nothing written."""
+    import ctypes.util
+
+    if gl == "osmesa" and ctypes.util.find_library("OSMesa"):
+        pytest.skip("libOSMesa is installed here: MUJOCO_GL=osmesa loads")
+    extra = ["--out", str(tmp_path / "run")] if command[0] == "train" else ["--json"]
+    p = coevo(*command, *extra, cwd=tmp_path, extra_env={"MUJOCO_GL": gl}, check=False)
+    assert p.returncode == 2, p.stderr
+    err = p.stderr.strip()
+    assert "Traceback" not in p.stderr and len(err.splitlines()) == 1, err
+    assert f"MUJOCO_GL={gl}" in err
+    assert not (tmp_path / "run").exists()
+
+
 def test_list_strategies_lists_every_registered_name():
     from coevo.constraints import CONSTRAINTS
     from coevo.encoders import ENCODERS

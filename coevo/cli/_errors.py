@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import os
 import sys
 from typing import Iterator
 
@@ -25,3 +26,19 @@ def user_errors() -> Iterator[None]:
     except (ValueError, FileNotFoundError, FileExistsError, NotADirectoryError, KeyError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         raise fail(str(msg)) from None
+
+
+def require_mujoco() -> None:
+    """Import MuJoCo, or exit with one line. A ``MUJOCO_GL`` naming a backend whose
+    library is missing (or no backend at all) makes ``import mujoco`` itself fail,
+    before anything runs; simulation needs no OpenGL."""
+    try:
+        import mujoco  # noqa: F401
+    except Exception as exc:  # MuJoCo raises ImportError, AttributeError or RuntimeError here
+        gl = os.environ.get("MUJOCO_GL")
+        if gl is None:
+            raise
+        raise fail(
+            f"MUJOCO_GL={gl}: MuJoCo cannot load this OpenGL backend ({type(exc).__name__}: {exc}); "
+            "unset MUJOCO_GL (only rendering needs OpenGL) or install its library (egl: libEGL, osmesa: libOSMesa)"
+        ) from None

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import typer
 
-from coevo.cli._errors import fail, user_errors
+from coevo.cli._errors import fail, require_mujoco, user_errors
 
 CACHE_NAME = "evaluation-{suite}.json"
 
@@ -66,6 +66,7 @@ def compare(
     as_json: bool = typer.Option(False, "--json", help="One JSON document."),
 ) -> None:
     """Interpolation and extrapolation means and std, per terrain type, and what each run spent."""
+    require_mujoco()
     if episodes < 1:
         raise fail(f"--episodes must be >= 1 (got {episodes})")
     suites = list(suite) or ["train", "test"]

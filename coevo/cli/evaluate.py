@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from coevo.cli._errors import fail, user_errors
+from coevo.cli._errors import fail, require_mujoco, user_errors
 
 
 def evaluate(
@@ -20,6 +20,7 @@ def evaluate(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document instead of tables."),
 ) -> None:
     """Scores per environment, mean and std; interpolation vs extrapolation when both suites are given."""
+    require_mujoco()
     if episodes < 1:
         raise fail(f"--episodes must be >= 1 (got {episodes})")
     if workers < 0:

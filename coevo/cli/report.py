@@ -8,7 +8,7 @@ from typing import Optional
 
 import typer
 
-from coevo.cli._errors import fail, user_errors
+from coevo.cli._errors import fail, require_mujoco, user_errors
 
 
 def report(
@@ -33,6 +33,7 @@ def report(
             gl.choose_backend()  # before anything imports mujoco; a failure is a note in the report
         except gl.NoOffscreenGL:
             pass
+    require_mujoco()
     with user_errors():
         from coevo.viz.report import build_report
 

@@ -9,7 +9,7 @@ from typing import Optional
 
 import typer
 
-from coevo.cli._errors import fail, user_errors
+from coevo.cli._errors import fail, require_mujoco, user_errors
 
 
 def _default_out() -> Path:
@@ -28,6 +28,7 @@ def train(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress display."),
 ) -> None:
     """Co-evolve body and brain; with no --config, a two-minute quickstart."""
+    require_mujoco()
     if workers < 0:
         raise fail(f"--workers must be >= 0 (got {workers})")
     from coevo.evaluation.backends import BackendUnavailable, make_evaluator
