@@ -11,11 +11,10 @@ field and what is allowed (:func:`format_validation_error`).
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from coevo.constraints import ConstraintConfig
 from coevo.encoders import EncoderConfig
@@ -190,18 +189,38 @@ def format_validation_error(err: ValidationError) -> str:
     return lines[0] if len(lines) == 1 else lines[0] + f" (and {len(lines) - 1} more problem(s))"
 
 
-_UNION_TAGS: set[str] = set()
+def _union_members(union: Any) -> dict[str, type[BaseModel]]:
+    """``kind`` -> config model of a discriminated union."""
+    inner = union.__args__[0] if hasattr(union, "__metadata__") else union
+    return {m.model_fields["kind"].default: m for m in getattr(inner, "__args__", ())}
 
 
-def _collect_tags() -> None:
-    for union in (OptimizerConfig, EncoderConfig, ConstraintConfig):
-        inner = union.__args__[0] if hasattr(union, "__metadata__") else union
-        for member in getattr(inner, "__args__", ()):
-            kind = member.model_fields["kind"].default
-            _UNION_TAGS.add(kind)
+_STRATEGY_SECTIONS: dict[str, dict[str, type[BaseModel]]] = {
+    "optimizer": _union_members(OptimizerConfig),
+    "encoder": _union_members(EncoderConfig),
+    "constraints": _union_members(ConstraintConfig),
+}
+"""The run config's strategy sections: their members' config models by ``kind``."""
+
+_UNION_TAGS: set[str] = {kind for members in _STRATEGY_SECTIONS.values() for kind in members}
 
 
-_collect_tags()
+def _switch_kinds(data: dict[str, Any], before: dict[str, Any], overrides: list[str]) -> None:
+    """``--set section.kind=other`` switches the member: the section's options that
+    came from the file (not from ``--set``) and that the new member does not have
+    are dropped, so ``--set constraints.kind=repair`` on a penalty config means
+    repair with its defaults. Options given with ``--set`` are kept (and checked)."""
+    set_keys = [item.partition("=")[0].strip().split(".") for item in overrides]
+    for section, members in _STRATEGY_SECTIONS.items():
+        if [section, "kind"] not in set_keys or not isinstance(data.get(section), dict):
+            continue
+        new = members.get(data[section].get("kind"))
+        if new is None or data[section].get("kind") == before.get(section):
+            continue  # an unknown kind is reported by validation; the same kind keeps its options
+        kept = {k[1] for k in set_keys if len(k) >= 2 and k[0] == section}
+        for key in list(data[section]):
+            if key not in new.model_fields and key not in kept:
+                del data[section][key]
 
 
 def parse_value(text: str) -> Any:
@@ -290,11 +309,16 @@ def load_config(
         data = copy.deepcopy(base)
     else:
         data = copy.deepcopy(QUICKSTART)
-    apply_overrides(data, list(overrides or []))
-    # a strategy section without ``kind`` means the default member
-    for section in ("optimizer", "encoder", "constraints"):
+    overrides = list(overrides or [])
+    before = {}
+    for section in _STRATEGY_SECTIONS:  # a strategy section without ``kind`` means the default member
+        if isinstance(data.get(section), dict):
+            before[section] = data[section].get("kind", RunConfig.model_fields[section].default_factory().kind)
+    apply_overrides(data, overrides)
+    for section in _STRATEGY_SECTIONS:
         if isinstance(data.get(section), dict) and "kind" not in data[section]:
             data[section]["kind"] = RunConfig.model_fields[section].default_factory().kind
+    _switch_kinds(data, before, overrides)
     try:
         return RunConfig.model_validate(data)
     except ValidationError as err:
