@@ -52,7 +52,7 @@ def coevo(*args: str, cwd: Path | None = None, env: dict | None = None, extra_en
           check: bool = True, timeout: float = 300) -> subprocess.CompletedProcess:
     """Run the real ``coevo`` command in ``env`` (default: this process's environment)
     plus ``extra_env``, 200 columns wide; ``check``: fail the test on a non-zero exit."""
-    full_env = dict(os.environ if env is None else env, COLUMNS="200", **(extra_env or {}))
+    full_env = {**(os.environ if env is None else env), "COLUMNS": "200", **(extra_env or {})}
     p = subprocess.run([*entry_point(), *args], capture_output=True, text=True, cwd=cwd, env=full_env,
                        timeout=timeout)
     if check and p.returncode != 0:

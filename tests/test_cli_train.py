@@ -197,6 +197,21 @@ def test_a_mujoco_gl_that_cannot_load_gives_one_line(tmp_path: Path, gl: str, co
     assert not (tmp_path / "run").exists()
 
 
+@pytest.mark.parametrize("columns", [80, 200])
+def test_progress_line_fits_the_terminal(tmp_path: Path, columns: int):
+    """The progress display keeps every field, time left included, within the width."""
+    import re
+
+    cfg = write_tiny(tmp_path, generations=2)
+    p = coevo("train", "--config", str(cfg), "--out", str(tmp_path / "run"), "--workers", "1",
+              extra_env={"COLUMNS": str(columns)})
+    line = [l for l in p.stderr.splitlines() if l.startswith("gen ")][-1]
+    assert len(line) <= columns, line
+    for field in ("best", "mean", " g ", "left", "/s"):
+        assert field in line, line
+    assert re.search(r"left \d+:\d\d:\d\d", line), line
+
+
 def test_list_strategies_lists_every_registered_name():
     from coevo.constraints import CONSTRAINTS
     from coevo.encoders import ENCODERS

@@ -65,15 +65,25 @@ def _run_with_progress(trainer, quiet: bool) -> str:
     console = Console(stderr=True)
     if quiet:
         return trainer.run()
-    columns = [
-        TextColumn("gen {task.fields[gen]}"),
-        BarColumn(bar_width=24),
-        TextColumn("best {task.fields[best]:>8}  mean {task.fields[mean]:>8}  g {task.fields[g]:>8}  archive {task.fields[arch]}"),
-        TextColumn("{task.fields[sps]} steps/s"),
-        TimeElapsedColumn(),
-        TextColumn("left"),
-        TimeRemainingColumn(),
-    ]
+    if console.width >= 116:
+        columns = [
+            TextColumn("gen {task.fields[gen]}"),
+            BarColumn(bar_width=24),
+            TextColumn("best {task.fields[best]:>8}  mean {task.fields[mean]:>8}  g {task.fields[g]:>8}  archive {task.fields[arch]}"),
+            TextColumn("{task.fields[sps]} steps/s"),
+            TimeElapsedColumn(),
+            TextColumn("left"),
+            TimeRemainingColumn(),
+        ]
+    else:  # a narrow terminal (80 columns): the same fields, tighter, time left kept
+        columns = [
+            TextColumn("gen {task.fields[gen]}"),
+            BarColumn(bar_width=6),
+            TextColumn("best {task.fields[best]} mean {task.fields[mean]} g {task.fields[g]} A {task.fields[arch]}"),
+            TextColumn("{task.fields[sps]}/s"),
+            TextColumn("left"),
+            TimeRemainingColumn(),
+        ]
     last_g = ["-"]
     t_start = time.perf_counter()
     steps0 = trainer.state.env_steps
