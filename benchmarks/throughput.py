@@ -28,7 +28,7 @@ Episodes run to ``--steps`` (terminations off) so every row does the same
 physics; the second block runs the study's terminations (stall 300, flip -0.75),
 where episodes end at different steps; the third is a trainer's generation, the
 population on two environments (flat, rough) in one ``map``, study terminations.
-Then the scaling with threads (1, 2, ...) and population (8, 23, 64), warm,
+Then the scaling with threads (1, 2, ...) and population (8, 23, 49: a validation, 96), warm,
 ``--scaling-steps`` long.
 
 Not a test (wall times are never asserted); it takes about six minutes. Needs
@@ -300,7 +300,7 @@ def scaling_table(args, cores: int) -> None:
     print("| population | " + " | ".join(f"{t} thread{'s' * (t > 1)}, steps/s" for t in thread_counts)
           + f" | speed-up | × physics limit ({thread_counts[-1]} cores) |")
     print("|---:|" + "---:|" * (len(thread_counts) + 2))
-    for pop in (8, 23, 64):
+    for pop in (8, 23, 49, 96):
         pj = make_jobs(pop, args.terrain, args.scaling_steps, NO_TERMINATIONS, seed=pop)
         evs = {t: BatchEvaluator(t, cache_size=2 * pop) for t in thread_counts}
         for ev in evs.values():
