@@ -18,7 +18,8 @@ within one repetition, with their range: a virtual machine's speed drifts by
   population of random bodies and brains on one terrain), MuJoCo steps per
   second (``sum(steps) * frame_skip`` over the wall time, policy included);
   *cold*: a fresh evaluator, which builds every model inside ``map`` (a
-  trainer's generation: new bodies); *warm*: the models are in its cache (the
+  trainer's generation: new bodies, so ``physics.build``'s spawn-geometry cache is
+  cleared first; its terrain cache stays, as in a run); *warm*: the models are in its cache (the
   stepping loop alone);
 - **joblib + Gymnasium**: ``rollout`` (the Gymnasium environment and the same
   controller) per job on ``joblib.Parallel(n_jobs=cores)`` processes, workers
@@ -173,6 +174,8 @@ def batched_rate(jobs: list[Job], threads: int, ev: BatchEvaluator | None = None
     """Physics steps per second of one ``map`` and its results: on ``ev`` (warm
     if it has seen the jobs), else on a fresh evaluator (cold: builds every model)."""
     own = ev is None
+    if own:  # a trainer's generation builds new bodies: no spawn geometry cached from an earlier run
+        physics._geometry.cache_clear()
     ev = ev or BatchEvaluator(threads)
     try:
         t0 = time.perf_counter()
