@@ -114,7 +114,7 @@ def _fmt(x) -> str:
 def _summary(trainer, reason: str) -> None:
     from rich.console import Console
 
-    c = Console()
+    c = Console(soft_wrap=True)  # a summary line is not wrapped at 80 columns when piped
     st = trainer.state
     c.print(f"[bold]run finished[/bold] ({reason}) after {st.generation} generations, "
             f"{st.evaluations} episodes, {st.env_steps} control steps, {st.wall_s:.0f} s")
