@@ -162,6 +162,9 @@ def joblib_rate(jobs: list[Job], cores: int) -> float | None:
         from joblib import Parallel, delayed
     except ImportError:
         return None
+    from joblib.externals.loky import get_reusable_executor
+
+    get_reusable_executor().shutdown(wait=True)  # fresh workers: no physics.build caches from an earlier repetition
     with Parallel(n_jobs=cores, backend="loky") as par:
         par(delayed(run_job)(j) for j in make_jobs(cores, jobs[0].terrain, 5, jobs[0].env_kwargs, seed=99))
         t0 = time.perf_counter()

@@ -210,7 +210,7 @@ def _switch_kinds(data: dict[str, Any], before: dict[str, Any], overrides: list[
     came from the file (not from ``--set``) and that the new member does not have
     are dropped, so ``--set constraints.kind=repair`` on a penalty config means
     repair with its defaults. Options given with ``--set`` are kept (and checked)."""
-    set_keys = [item.partition("=")[0].strip().split(".") for item in overrides]
+    set_keys = [_key_path(item.partition("=")[0]) for item in overrides]
     for section, members in _STRATEGY_SECTIONS.items():
         if [section, "kind"] not in set_keys or not isinstance(data.get(section), dict):
             continue
@@ -246,13 +246,18 @@ def parse_value(text: str) -> Any:
         return t
 
 
+def _key_path(key: str) -> list[str]:
+    """``"a.b"`` of ``--set a.b=value`` as ``["a", "b"]`` (empty parts ignored)."""
+    return [p for p in key.strip().split(".") if p]
+
+
 def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
     """Apply ``a.b=value`` overrides to a nested dict (in place, and returned)."""
     for item in overrides:
         if "=" not in item:
             raise ConfigError(f"--set {item!r}: expected key=value, e.g. budget.generations=10")
         key, _, value = item.partition("=")
-        parts = [p for p in key.strip().split(".") if p]
+        parts = _key_path(key)
         if not parts:
             raise ConfigError(f"--set {item!r}: empty key")
         node = data

@@ -262,7 +262,8 @@ def build(
 
 # What ``build`` caches (each a pure function of its key; specs are copied before any edit):
 # parsing the file, a terrain's height field (its ``userdata`` assignment alone takes
-# ~15 ms for a 201 x 1551 field, a spec copy ~1.5 ms) and a body's spawn geometry (a
+# ~15 ms for a 201 x 1551 field, a spec copy ~1.5 ms; ~1.3 MB each, 64 kept: more than
+# a suite's 49 environments) and a body's spawn geometry (a
 # compile and 50 kinematics passes, the same on every terrain: validation builds one
 # body on every terrain). The key's ``TerrainData`` hashes by identity.
 
@@ -273,7 +274,7 @@ def _ant_spec(path: str) -> mujoco.MjSpec:
     return mujoco.MjSpec.from_file(path)
 
 
-@lru_cache(maxsize=128)
+@lru_cache(maxsize=64)
 def _terrain_spec(path: str, terrain: TerrainData) -> mujoco.MjSpec:
     """The file with ``terrain`` as its ground, never edited."""
     spec = _ant_spec(path).copy()

@@ -9,7 +9,7 @@ known ones.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Generic, Iterator, Mapping, TypeVar
+from typing import Any, Generic, Iterator, TypeVar
 
 T = TypeVar("T")
 
@@ -94,6 +94,6 @@ def member_config(registry: Registry, adapter: Any, spec: Any) -> Any:
     Each family's ``*_config`` function is this with its registry and adapter."""
     if isinstance(spec, str):
         return registry.get(spec).Config()
-    if isinstance(spec, Mapping):
-        return adapter.validate_python(dict(spec))
-    return spec
+    if hasattr(type(spec), "model_fields"):  # a pydantic model
+        return spec
+    return adapter.validate_python(dict(spec))

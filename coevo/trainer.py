@@ -94,12 +94,13 @@ class LoadedRun:
     config: RunConfig
 
 
-def load_run(path: Path, entry: str | int = "last") -> LoadedRun:
-    """An archive entry and the run it came from, from a run directory or its ``archive.json``."""
+def load_run(path: Path, entry: str | int = "last", what: str = "--archive") -> LoadedRun:
+    """An archive entry and the run it came from, from a run directory or its
+    ``archive.json``; ``what`` names the argument in errors."""
     from coevo.archive import load_archive
 
     arch, names, run_dir = load_archive(Path(path))
-    config = load_run_config(run_dir)
+    config = load_run_config(run_dir, what)
     return LoadedRun(arch, arch.select(entry), names, run_dir, config)
 
 

@@ -189,7 +189,8 @@ def test_a_mujoco_gl_that_cannot_load_gives_one_line(tmp_path: Path, gl: str, co
     if gl == "osmesa" and ctypes.util.find_library("OSMesa"):
         pytest.skip("libOSMesa is installed here: MUJOCO_GL=osmesa loads")
     extra = ["--out", str(tmp_path / "run")] if command[0] == "train" else ["--json"]
-    p = coevo(*command, *extra, cwd=tmp_path, extra_env={"MUJOCO_GL": gl}, check=False)
+    # PYOPENGL_PLATFORM too: another test may have left it set (mujoco sets it on import)
+    p = coevo(*command, *extra, cwd=tmp_path, extra_env={"MUJOCO_GL": gl, "PYOPENGL_PLATFORM": gl}, check=False)
     assert p.returncode == 2, p.stderr
     err = p.stderr.strip()
     assert "Traceback" not in p.stderr and len(err.splitlines()) == 1, err

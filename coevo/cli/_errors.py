@@ -34,7 +34,9 @@ def require_mujoco() -> None:
     before anything runs; simulation needs no OpenGL."""
     try:
         import mujoco  # noqa: F401
-    except Exception as exc:  # MuJoCo raises ImportError, AttributeError or RuntimeError here
+    except ModuleNotFoundError:
+        raise  # not installed: nothing to do with MUJOCO_GL
+    except Exception as exc:  # a bad backend: ImportError, AttributeError or RuntimeError
         gl = os.environ.get("MUJOCO_GL")
         if gl is None:
             raise

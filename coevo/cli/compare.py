@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import typer
@@ -21,7 +20,7 @@ def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, 
     from coevo.trainer import METRICS_FILE, load_run
     from coevo.evaluation.cache import episode_seeds, evaluate_terrains, suite_terrains
 
-    run = load_run(run_dir, entry)
+    run = load_run(run_dir, entry, what="")
     arch, chosen, rdir, cfg = run.archive, run.entry, run.run_dir, run.config
     spent = {"generations": 0, "evaluations": 0, "env_steps": 0}
     mpath = rdir / METRICS_FILE
@@ -77,7 +76,7 @@ def compare(
             if s not in SUITES:
                 raise ValueError(f"--suite {s!r}: unknown; known: {', '.join(SUITES.names())}")
         rows = [
-            run_summary(r, suites, entry=entry, episodes=episodes, workers=workers or os.cpu_count() or 1,
+            run_summary(r, suites, entry=entry, episodes=episodes, workers=workers,
                         evaluate=not no_evaluate)
             for r in runs
         ]

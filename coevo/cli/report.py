@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Optional
 
@@ -37,7 +36,7 @@ def report(
     with user_errors():
         from coevo.viz.report import build_report
 
-        kwargs = dict(out_dir=out, entry=entry, evaluate=evaluate, evaluate_suites=tuple(evaluate_suite), workers=workers or (os.cpu_count() or 1),
+        kwargs = dict(out_dir=out, entry=entry, evaluate=evaluate, evaluate_suites=tuple(evaluate_suite), workers=workers,
                       episodes=episodes, max_envs=max_envs, body=body)
         rep = _with_progress(build_report, run_dir, kwargs, quiet)
     for n in rep.notes:

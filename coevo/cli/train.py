@@ -75,7 +75,7 @@ def _run_with_progress(trainer, quiet: bool) -> str:
             TextColumn("left"),
             TimeRemainingColumn(),
         ]
-    else:  # a narrow terminal (80 columns): the same fields, tighter, time left kept
+    else:  # a narrow terminal (80 columns): tighter, without the elapsed time, time left kept
         columns = [
             TextColumn("gen {task.fields[gen]}"),
             BarColumn(bar_width=6),

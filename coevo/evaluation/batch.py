@@ -307,8 +307,8 @@ def _prepare(index: int, job: Job) -> _Prepared | None:
 
 class _Episodes:
     """The episodes of one ``Batch``, as arrays over its n simulations. A control
-    step of the simulations ``ids`` is ``act(ids)`` (the controller's forward
-    pass into ``ctrl``), ``Batch.step``, then ``advance(ids, error)`` (the
+    step of the running simulations ``ids`` is ``act()`` (the controller's forward
+    pass into ``ctrl``), ``Batch.step(ids)``, then ``advance(ids, error)`` (the
     environment's ``step`` after the physics, and ``rollout``'s sums).
 
     Per-step work is Python between batched steps, so it is done in as few numpy
@@ -334,7 +334,6 @@ class _Episodes:
         self.main = model0.body(s.main_body).id if isinstance(s.main_body, str) else int(s.main_body)
         self.dt = model0.opt.timestep * s.frame_skip  # MujocoEnv.dt
         self.brain = controller.unpack(weights)
-        self.rows = np.arange(n)
 
         # per-simulation constants: the edge (only on height fields), the healthy range, the terrain
         self.any_field = any(a.half_size is not None for a in ants)  # else no edge test
@@ -381,7 +380,6 @@ class _Episodes:
         self.reason = np.full(n, "", dtype=object)
         self.x_before = self.xpos[:, self.main, 0].copy()
         self.obs = physics.observation(self.qpos, self.qvel, None, s)
-        self.action = np.zeros((n, model0.nu))
         self.ctrl_cost = np.zeros(n)
         self.k = 0  # control steps made by every running simulation
         self.window = s.stall_window
@@ -394,22 +392,25 @@ class _Episodes:
         f = physics.contact_forces(self.cfrc, s)
         return s.contact_cost_weight * np.sum(np.square(f).reshape(f.shape[0], -1), axis=1)
 
-    def act(self, ids: np.ndarray) -> None:
+    def act(self) -> None:
         """One batched forward pass; the controls (and ctrl cost) of the running rows.
 
         The pass runs over all n rows, ended ones too: cheaper than gathering the
         running ones, each row's result is the same bits, and an ended simulation
         is not stepped again, so its controls and ctrl cost are never used."""
-        self.action = a = controller.forward_unpacked(self.brain, self.obs)
+        a = controller.forward_unpacked(self.brain, self.obs)
         self.ctrl[:] = a
         # reward_terms's ctrl cost
         self.ctrl_cost = self.settings.ctrl_cost_weight * np.sum(np.square(a), axis=1)
 
     def advance(self, ids: np.ndarray, error: np.ndarray) -> None:
-        """After ``Batch.step`` of ``ids`` (the running simulations, sorted; ``error``:
-        which of them raised): rewards, terminations and the next observations.
+        """After ``Batch.step`` of ``ids``, which must be every running simulation
+        (``flatnonzero(active)``; ``error``: which of them raised): rewards,
+        terminations and the next observations.
 
         Every running simulation has made the same number of steps, ``self.k``."""
+        if ids.size != np.count_nonzero(self.active):
+            raise ValueError("advance: ids must be every running simulation")
         s = self.settings
         run = self.active  # the rows just stepped
         q = self.qpos
@@ -538,6 +539,6 @@ def run_batch(
     ep = _Episodes(b, ants, np.asarray(weights, dtype=np.float64), seeds, settings, max_steps)
     nstep = int(settings.frame_skip)
     while (ids := np.flatnonzero(ep.active)).size:
-        ep.act(ids)
+        ep.act()
         ep.advance(ids, _step(b, ids, nstep))
     return ep.results()

@@ -129,7 +129,7 @@ def build_report(
             no score for; False: only cached scores are used.
         evaluate_suites: the suites to evaluate (``test``; add ``train`` to fill
             the train-suite cells outside the run's V).
-        workers: processes for the evaluation.
+        workers: simulation threads for the evaluation (0: one per core).
         episodes: episodes per evaluated environment (their mean is the score).
         max_envs: evaluate at most this many environments, evenly spread over
             those missing (the others stay blank, or cached).
