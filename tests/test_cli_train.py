@@ -6,6 +6,7 @@ import json
 import os
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -184,13 +185,13 @@ def test_bad_files_and_arguments(tmp_path: Path):
 @pytest.mark.parametrize("command", [["train", "--set", "budget.generations=1"], ["evaluate", "--archive", "."]])
 def test_a_mujoco_gl_that_cannot_load_gives_one_line(tmp_path: Path, gl: str, command: list[str]):
     """import mujoco fails under a MUJOCO_GL it cannot load: one line, exit 2, nothing written."""
-    import ctypes.util
-
-    if gl == "osmesa" and ctypes.util.find_library("OSMesa"):
-        pytest.skip("libOSMesa is installed here: MUJOCO_GL=osmesa loads")
-    extra = ["--out", str(tmp_path / "run")] if command[0] == "train" else ["--json"]
     # PYOPENGL_PLATFORM too: another test may have left it set (mujoco sets it on import)
-    p = coevo(*command, *extra, cwd=tmp_path, extra_env={"MUJOCO_GL": gl, "PYOPENGL_PLATFORM": gl}, check=False)
+    env = {**os.environ, "MUJOCO_GL": gl, "PYOPENGL_PLATFORM": gl}
+    if gl == "osmesa" and subprocess.run([sys.executable, "-c", "import mujoco"], env=env,
+                                         capture_output=True).returncode == 0:
+        pytest.skip("import mujoco works under MUJOCO_GL=osmesa here (libOSMesa, or no PyOpenGL to load it)")
+    extra = ["--out", str(tmp_path / "run")] if command[0] == "train" else ["--json"]
+    p = coevo(*command, *extra, cwd=tmp_path, env=env, check=False)
     assert p.returncode == 2, p.stderr
     err = p.stderr.strip()
     assert "Traceback" not in p.stderr and len(err.splitlines()) == 1, err
