@@ -315,14 +315,13 @@ def load_config(
     else:
         data = copy.deepcopy(QUICKSTART)
     overrides = list(overrides or [])
-    before = {}
-    for section in _STRATEGY_SECTIONS:  # a strategy section without ``kind`` means the default member
-        if isinstance(data.get(section), dict):
-            before[section] = data[section].get("kind", RunConfig.model_fields[section].default_factory().kind)
+    # a strategy section without ``kind`` means the default member
+    default_kind = {section: RunConfig.model_fields[section].default_factory().kind for section in _STRATEGY_SECTIONS}
+    before = {s: data[s].get("kind", default_kind[s]) for s in _STRATEGY_SECTIONS if isinstance(data.get(s), dict)}
     apply_overrides(data, overrides)
     for section in _STRATEGY_SECTIONS:
-        if isinstance(data.get(section), dict) and "kind" not in data[section]:
-            data[section]["kind"] = RunConfig.model_fields[section].default_factory().kind
+        if isinstance(data.get(section), dict):
+            data[section].setdefault("kind", default_kind[section])
     _switch_kinds(data, before, overrides)
     try:
         return RunConfig.model_validate(data)

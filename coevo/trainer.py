@@ -72,15 +72,15 @@ def terrain_list(suite: str | None, terrains: list[str] | None) -> list[str]:
     return [make_terrain(s).name for s in specs]
 
 
-def load_run_config(run_dir: Path, what: str = "--archive") -> RunConfig:
-    """The resolved config a run saved (``config.yaml`` in ``run_dir``); ``what``
-    names the argument in the error."""
-    from coevo.config import load_config, read_config_file
+def load_run_config(run_dir: Path, what: str = "--archive", overrides: list[str] | None = None) -> RunConfig:
+    """The resolved config a run saved (``config.yaml`` in ``run_dir``), with
+    ``--set`` ``overrides``; ``what`` names the argument in the error (a ConfigError)."""
+    from coevo.config import ConfigError, load_config, read_config_file
 
     cfg_path = Path(run_dir) / CONFIG_FILE
     if not cfg_path.is_file():
-        raise ValueError(f"{what + ' ' if what else ''}{run_dir}: not a run directory (no {CONFIG_FILE})")
-    return load_config(base=read_config_file(cfg_path))
+        raise ConfigError(f"{what + ' ' if what else ''}{run_dir}: not a run directory (no {CONFIG_FILE})")
+    return load_config(base=read_config_file(cfg_path), overrides=overrides)
 
 
 @dataclass(frozen=True)
@@ -424,19 +424,16 @@ class Trainer:
         """Rebuild a run from its directory (config, checkpoint, metrics).
 
         ``overrides`` may change only ``budget.*`` (to extend a run)."""
-        from coevo.config import ConfigError, load_config, read_config_file
+        from coevo.config import ConfigError
         from coevo.strategies import from_state
 
         run_dir = Path(run_dir)
         for o in overrides or []:
             if not o.strip().startswith("budget."):
                 raise ConfigError(f"--set {o}: with --resume only budget.* can change")
-        cfg_path = run_dir / CONFIG_FILE
-        if not cfg_path.is_file():
-            raise ConfigError(f"--resume {run_dir}: not a run directory (no {CONFIG_FILE})")
-        config = load_config(base=read_config_file(cfg_path), overrides=overrides)
+        config = load_run_config(run_dir, "--resume", overrides)
         if overrides:
-            atomic_write_bytes(cfg_path, dump_config(config).encode())
+            atomic_write_bytes(run_dir / CONFIG_FILE, dump_config(config).encode())
         trainer = cls(config, run_dir, workers=workers, evaluator=evaluator)
         ck = run_dir / CHECKPOINT_FILE
         if ck.is_file():

@@ -29,9 +29,10 @@ def evaluate(
         import numpy as np
 
         from coevo.evaluation.backends import make_evaluator
+        from coevo.evaluation.cache import episode_seeds
         from coevo.evaluation.suite import score_entry, summarise
         from coevo.terrains import SUITES, get_suite, make_terrain
-        from coevo.trainer import child_seed, int_seed, load_run, terrain_list
+        from coevo.trainer import load_run, terrain_list
 
         run = load_run(archive, entry)
         chosen, names, cfg = run.entry, run.param_names, run.config
@@ -44,8 +45,7 @@ def evaluate(
             groups["terrains"] = [make_terrain(t).name for t in terrain]
         if not groups:
             groups["training"] = terrain_list(cfg.training.suite, cfg.training.terrains)
-        root = np.random.SeedSequence(cfg.seed)
-        seeds = [int_seed(child_seed(root, 100, k)) for k in range(episodes)]
+        seeds = episode_seeds(cfg.seed, episodes)
         ev = make_evaluator("batch", workers)  # the same results as the trainer's evaluation, on every backend
         try:
             results = {

@@ -83,8 +83,8 @@ def evaluate_terrains(
 ) -> dict[str, dict[str, Any]]:
     """Scores of ``entry`` on ``terrains``: cached ones from ``cache_path``, the rest
     evaluated (``score_entry`` on the batched evaluator, ``workers`` threads, 0: one
-    per core) and added to the cache as they finish (a few terrains at a time). Returns ``{terrain: {"score", "returns"}}`` for every cached or
-    evaluated terrain."""
+    per core) and added to the cache as they finish (a few terrains at a time).
+    Returns ``{terrain: {"score", "returns"}}`` for every cached or evaluated terrain."""
     from coevo.evaluation.backends import make_evaluator
     from coevo.evaluation.suite import score_entry
 
