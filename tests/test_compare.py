@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from test_cli_train import coevo, write_tiny
+from clihelpers import coevo, write_tiny
 
 
 @pytest.fixture(scope="module")
