@@ -73,6 +73,7 @@ from mujoco import batch as mjbatch
 
 from coevo import controller, physics
 from coevo import morphology as morph
+from coevo.evaluation import kernel
 from coevo.evaluation.pool import Job, invalid_model_result, run_job
 from coevo.evaluation.rollout import EpisodeResult
 
@@ -331,6 +332,7 @@ class _Episodes:
         warn = sorted(int(w) for w in physics.INSTABILITY_WARNINGS)
         contiguous = warn == list(range(warn[0], warn[-1] + 1))
         self.warn = slice(warn[0], warn[-1] + 1) if contiguous else np.array(warn)
+        self.warn_counts = b.warning[:, self.warn, 1] if contiguous else None  # a view: live counts
         self.main = model0.body(s.main_body).id if isinstance(s.main_body, str) else int(s.main_body)
         self.dt = model0.opt.timestep * s.frame_skip  # MujocoEnv.dt
         self.brain = controller.unpack(weights)
@@ -377,8 +379,11 @@ class _Episodes:
         self.total = np.zeros(n)
         self.terms = np.zeros((len(_TERM_KEYS), n))  # rows in _TERM_KEYS order
         self.final_x = self.qpos[:, 0].copy()
-        self.reason = np.full(n, "", dtype=object)
-        self.x_before = self.xpos[:, self.main, 0].copy()
+        self.code = np.zeros(n, dtype=np.int8)  # kernel.REASONS index: why each episode ended
+        self.error = np.zeros(n, dtype=bool)  # a SimulationError in the last step
+        self.no_healthy = np.ones(n, dtype=bool)  # healthy when it is not computed (unused then)
+        self.x_after = self.xpos[:, self.main, 0]  # a view: the main body's x after each step
+        self.x_before = self.x_after.copy()
         self.obs = physics.observation(self.qpos, self.qvel, None, s)
         self.ctrl_cost = np.zeros(n)
         self.k = 0  # control steps made by every running simulation
@@ -406,16 +411,13 @@ class _Episodes:
     def advance(self, ids: np.ndarray, error: np.ndarray) -> None:
         """After ``Batch.step`` of ``ids``, which must be every running simulation
         (``flatnonzero(active)``; ``error``: which of them raised): rewards,
-        terminations and the next observations.
+        terminations and the next observations (``kernel.advance``).
 
         Every running simulation has made the same number of steps, ``self.k``."""
         if ids.size != np.count_nonzero(self.active):
             raise ValueError("advance: ids must be every running simulation")
         s = self.settings
-        run = self.active  # the rows just stepped
-        q = self.qpos
-        self.k = k = self.k + 1
-        self.steps += run
+        self.k += 1
         if self.exact_contacts:
             for i in ids[~error]:
                 self.b.get_data(int(i), self._scratch)
@@ -424,56 +426,24 @@ class _Episodes:
             contact = self._contact_cost()
         else:
             contact = self.contact0
-        healthy = self._healthy() if self.need_healthy else None
-        # reward_terms, operation for operation
-        x_after = self.xpos[:, self.main, 0]
-        forward = (x_after - self.x_before) / self.dt * s.forward_reward_weight
-        survive = self.survive0 if healthy is None else healthy * s.healthy_reward
-        reward = (forward + survive) - (self.ctrl_cost + contact)
-        # terminations: physics's checks, over all rows, kept for the running ones
-        blown = ~(np.isfinite(self.qv).all(axis=1) & np.isfinite(reward))  # physics.non_finite
-        blown |= self.b.warning[:, self.warn, 1].any(axis=1)  # physics.instability: counts since reset
+        if self.need_healthy:
+            healthy = self._healthy()
+            survive = healthy * s.healthy_reward
+        else:
+            healthy, survive = self.no_healthy, self.survive0
         if error.any():
-            blown[ids[error]] = True
-        blown &= run
-        flags = {"non_finite": blown}
-        if self.any_field:
-            flags["edge"] = physics.off_edge(q, (self.half_x, self.half_y))
-        if s.terminate_when_unhealthy:
-            flags["unhealthy"] = ~healthy
-        if s.flip_threshold is not None:
-            flags["flipped"] = physics.flipped(q, s)
-        if self.window is not None:
-            w1 = self.window + 1
-            x = q[:, 0]
-            self.x_hist[:, k % w1] = x
-            if k >= self.window:  # else physics.stalled is False
-                flags["stalled"] = physics.stalled(x, self.x_hist[:, (k + 1) % w1], k, s)  # x_(k - W)
-        ended = blown.copy()
-        for key, f in flags.items():
-            if key != "non_finite":
-                ended |= f
-        ended &= run
-        self.x_before[:] = x_after
-        # a blow-up step adds nothing (the environment reports 0) and keeps the last finite x
-        good = run & ~blown
-        np.add(self.total, reward, out=self.total, where=good)
-        np.add(self.terms[0], forward, out=self.terms[0], where=good)
-        np.subtract(self.terms[1], self.ctrl_cost, out=self.terms[1], where=good)
-        if self.exact_contacts:  # else -0 at every step: the sum stays +0
-            np.subtract(self.terms[2], contact, out=self.terms[2], where=good)
-        if healthy is not None:  # else +0 at every step
-            np.add(self.terms[3], survive, out=self.terms[3], where=good)
-        np.copyto(self.final_x, q[:, 0], where=good)
-        np.copyto(self.obs, self.qv[:, 2:], where=good[:, None])  # physics.observation
-        if ended.any():
-            reasons = physics.termination_reason({key: f & run for key, f in flags.items()})
-            self.reason[ended] = reasons[ended]
-        if k >= self.max_steps:  # TimeLimit: every running row is at its last step
-            truncated = run & ~ended
-            self.reason[truncated] = physics.TIME_LIMIT
-            ended |= truncated
-        self.active &= ~ended
+            self.error[ids[error]] = True
+        warn = self.warn_counts if self.warn_counts is not None else self.b.warning[:, self.warn, 1]
+        kernel.advance(
+            self.active, self.steps, self.code, self.qv, self.x_after, self.x_before, self.ctrl_cost, contact,
+            survive, warn, self.error, healthy, self.half_x, self.half_y, self.x_hist, self.total, self.terms,
+            self.final_x, self.obs,
+            self.k, self.dt, s.forward_reward_weight, self.max_steps,
+            -1 if self.window is None else self.window, s.stall_distance,
+            np.nan if s.flip_threshold is None else s.flip_threshold,
+            self.any_field, s.terminate_when_unhealthy, s.flip_threshold is not None, self.exact_contacts,
+            self.need_healthy,
+        )
 
     def _healthy(self) -> np.ndarray:
         q, v = self.qpos, self.qvel
@@ -491,7 +461,7 @@ class _Episodes:
                 out.append(None)
                 continue
             terms = {k: float(self.terms[c, i]) for c, k in enumerate(_TERM_KEYS)}
-            out.append(EpisodeResult(float(self.total[i]), int(self.steps[i]), str(self.reason[i]), terms,
+            out.append(EpisodeResult(float(self.total[i]), int(self.steps[i]), kernel.REASONS[self.code[i]], terms,
                                      float(self.final_x[i])))
         return out
 

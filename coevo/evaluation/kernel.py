@@ -1,0 +1,114 @@
+"""The per-control-step bookkeeping of ``BatchEvaluator``, compiled (numba).
+
+Between two batched ``mujoco.batch`` steps the evaluator computes each running
+simulation's reward terms and termination checks and its next observation.
+Written as numpy calls over the rows that is ~50 µs of Python per control step
+whatever the number of simulations: as much as the physics of one simulation
+on a fast core, so it set the pace whenever few episodes were still running
+(the tail of a generation with terminations). ``advance`` does the same in one
+compiled loop over the rows (~3 µs for 23).
+
+It is ``coevo.physics``'s arithmetic, operation for operation and in the same
+order (no fast-math: IEEE results, no fused multiply-adds; numpy's error model: a
+division by zero gives inf or nan, as in numpy, not an exception), so the results are
+the same bits as the Gymnasium environment's; the tests against ``rollout``
+(tests/test_batch.py) and against ``physics``'s functions (tests/test_kernel.py)
+would fail if the two drifted apart.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from coevo import physics
+
+RUNNING = 0
+"""``code`` of a simulation still running (or not yet ended)."""
+REASONS = ("",) + physics.TERMINATION_REASONS + (physics.TIME_LIMIT,)
+"""``code`` -> the episode's end reason: 1.. in ``TERMINATION_REASONS``'s priority order, then the time limit."""
+NON_FINITE, EDGE, UNHEALTHY, FLIPPED, STALLED, TIME_LIMIT = range(1, 7)
+assert REASONS[NON_FINITE] == "non_finite" and REASONS[EDGE] == "edge" and REASONS[UNHEALTHY] == "unhealthy"
+assert REASONS[FLIPPED] == "flipped" and REASONS[STALLED] == "stalled" and REASONS[TIME_LIMIT] == physics.TIME_LIMIT
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def up_z(w: float, x: float, y: float, z: float) -> float:
+    """``physics.up_z`` of one quaternion: ``1 - 2 (x² + y²) / (w² + x² + y² + z²)``, sums left to right."""
+    w2, x2, y2, z2 = w * w, x * x, y * y, z * z
+    return 1.0 - 2.0 * (x2 + y2) / (((w2 + x2) + y2) + z2)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def advance(
+    active, steps, code, qv, x_after, x_before, ctrl_cost, contact, survive, warn, error, healthy,
+    half_x, half_y, x_hist, total, terms, final_x, obs,
+    k, dt, forward_weight, max_steps, window, stall_distance, flip_threshold,
+    edges, unhealthy, flips, exact_contacts, survive_term,
+):
+    """One control step's bookkeeping for the ``active`` rows, just stepped; returns how many ended.
+
+    Per running row ``i`` (the environment's ``step`` after the physics, then
+    ``rollout``'s sums): ``steps[i] += 1``; the reward ``(forward + survive) -
+    (ctrl_cost + contact)`` with ``forward = (x_after - x_before) / dt *
+    forward_weight``; a blow-up (a non-finite state or reward, an instability
+    warning count ``warn[i] > 0``, or ``error[i]``) adds nothing and keeps the last
+    finite x; else the reward and its terms are summed into ``total``/``terms``
+    (rows ``physics.REWARD_TERMS``; the contact row only if ``exact_contacts``,
+    the survive row only if ``survive_term``) and ``obs`` is the new state but x, y.
+    The end checks (each only where enabled: ``edges``, ``unhealthy`` from
+    ``~healthy``, ``flips`` below ``flip_threshold``, a stall after ``window``
+    steps (``window < 0``: none) of ring buffer ``x_hist``) give ``code[i]`` the
+    first reason in ``REASONS`` order, else ``TIME_LIMIT`` at step ``max_steps``;
+    an ended row is no longer ``active``. ``k``: the control steps every running
+    row has now made."""
+    n = active.shape[0]
+    w1 = window + 1
+    ended = 0
+    for i in range(n):
+        if not active[i]:
+            continue
+        steps[i] += 1
+        xa = x_after[i]
+        forward = (xa - x_before[i]) / dt * forward_weight
+        reward = (forward + survive[i]) - (ctrl_cost[i] + contact[i])
+        blown = error[i] or not np.isfinite(reward)
+        for j in range(qv.shape[1]):
+            if not np.isfinite(qv[i, j]):
+                blown = True
+        for j in range(warn.shape[1]):
+            if warn[i, j] != 0:
+                blown = True
+        c = RUNNING
+        x = qv[i, 0]
+        if blown:
+            c = NON_FINITE
+        elif edges and (abs(x) > half_x[i] or abs(qv[i, 1]) > half_y[i]):
+            c = EDGE
+        elif unhealthy and not healthy[i]:
+            c = UNHEALTHY
+        elif flips and up_z(qv[i, 3], qv[i, 4], qv[i, 5], qv[i, 6]) < flip_threshold:
+            c = FLIPPED
+        if window >= 0:
+            x_hist[i, k % w1] = x
+            if c == RUNNING and k >= window and abs(x - x_hist[i, (k + 1) % w1]) < stall_distance:
+                c = STALLED
+        x_before[i] = xa
+        if not blown:
+            total[i] += reward
+            terms[0, i] += forward
+            terms[1, i] -= ctrl_cost[i]
+            if exact_contacts:
+                terms[2, i] -= contact[i]
+            if survive_term:
+                terms[3, i] += survive[i]
+            final_x[i] = x
+            for j in range(obs.shape[1]):
+                obs[i, j] = qv[i, j + 2]
+        if c == RUNNING and k >= max_steps:
+            c = TIME_LIMIT
+        if c != RUNNING:
+            code[i] = c
+            active[i] = False
+            ended += 1
+    return ended
