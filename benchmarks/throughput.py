@@ -13,7 +13,9 @@ within one repetition, with their range: a virtual machine's speed drifts by
 - **physics limit**: the raw ``mujoco.mj_step`` rate of the same models, one
   thread, replaying the very controls of the evaluated episodes (so the same
   contacts), × the cores used; beside it, ``cores`` processes replaying at the
-  same time, what the cores actually deliver together;
+  same time in each repetition, what the cores actually deliver together (on a
+  virtual machine the second core may deliver less), and each batched rate
+  against it, paired;
 - **batched**: ``BatchEvaluator(threads).map(jobs)`` for one generation (a
   population of random bodies and brains on one terrain), MuJoCo steps per
   second (``sum(steps) * frame_skip`` over the wall time, policy included);
@@ -29,7 +31,9 @@ Episodes run to ``--steps`` (terminations off) so every row does the same
 physics; the second block runs the study's terminations (stall 300, flip -0.75),
 where episodes end at different steps; the third is a trainer's generation, the
 population on two environments (flat, rough) in one ``map``, study terminations.
-Then the scaling with threads (1, 2, ...) and population (8, 23, 49: a validation, 96), warm,
+Each block ends with the lockstep bound of its episode lengths (``lockstep_bound``):
+with terminations, the steps where an odd or small number of episodes still runs
+leave a thread idle. Then the scaling with threads (1, 2, ...) and population (8, 23, 49: a validation, 96), warm,
 ``--scaling-steps`` long.
 
 Not a test (wall times are never asserted); it takes about six minutes. Needs
@@ -129,6 +133,7 @@ class RawReplay:
 
 def _concurrent_worker(jobs, lengths, barrier, out, reps) -> None:
     raw = RawReplay(jobs, lengths)
+    barrier.wait()  # ready (recorded): the first timed call finds the other rows quiet
     for _ in range(reps):
         barrier.wait()
         t0 = time.perf_counter()
@@ -136,25 +141,43 @@ def _concurrent_worker(jobs, lengths, barrier, out, reps) -> None:
         out.put((raw.count, time.perf_counter() - t0))  # (steps, wall)
 
 
-def concurrent_raw_rates(jobs: list[Job], cores: int, reps: int, lengths: list[int] | None = None) -> list[float]:
-    """The raw rate of ``cores`` processes replaying the same episodes at the same
-    time (started together, ``reps`` times; their steps over the longest wall):
-    what the cores deliver at once, which on a shared or virtual machine can be
-    less than cores × one thread."""
-    import multiprocessing as mp
+class ConcurrentRaw:
+    """``cores`` processes replaying the same episodes at the same time, ``reps``
+    times, each time when ``rate()`` is called (so that it pairs with the rows
+    measured just before it): what the cores deliver at once, which on a shared or
+    virtual machine can be less (or, with turbo, more) than cores x one thread.
+    The processes wait at a barrier between calls, idle."""
 
-    ctx = mp.get_context("spawn")
-    barrier, out = ctx.Barrier(cores), ctx.Queue()
-    procs = [ctx.Process(target=_concurrent_worker, args=(jobs, lengths, barrier, out, reps)) for _ in range(cores)]
-    for p in procs:
-        p.start()
-    rates = []
-    for _ in range(reps):
-        done = [out.get() for _ in range(cores)]  # all started at the barrier: steps over the longest wall
-        rates.append(sum(n for n, _ in done) / max(w for _, w in done))
-    for p in procs:
-        p.join()
-    return rates
+    def __init__(self, jobs: list[Job], cores: int, reps: int, lengths: list[int] | None = None) -> None:
+        import multiprocessing as mp
+
+        ctx = mp.get_context("spawn")
+        self.cores = cores
+        self.barrier, self.out = ctx.Barrier(cores + 1), ctx.Queue()  # the workers and this process
+        self.procs = [ctx.Process(target=_concurrent_worker, args=(jobs, lengths, self.barrier, self.out, reps))
+                      for _ in range(cores)]
+        for p in self.procs:
+            p.start()
+        self.barrier.wait()  # every worker has recorded its episodes
+
+    def rate(self) -> float:
+        self.barrier.wait()  # all start together: their steps over the longest wall
+        done = [self.out.get() for _ in range(self.cores)]
+        return sum(n for n, _ in done) / max(w for _, w in done)
+
+    def close(self) -> None:
+        for p in self.procs:
+            p.join()
+
+
+def lockstep_bound(lengths: list[int], cores: int) -> float:
+    """The best a lockstep batch on ``cores`` threads can do with these episode
+    lengths, as a fraction of the physics limit: at control step k the running
+    episodes r_k take ceil(r_k / cores) rounds (one episode's step is sequential),
+    so at most sum(r_k) / (cores * sum(ceil(r_k / cores))) (equal cost per step)."""
+    lengths_arr = np.asarray(lengths)
+    running = np.array([(lengths_arr > k).sum() for k in range(int(lengths_arr.max()))])
+    return float(running.sum() / (cores * np.ceil(running / cores).sum()))
 
 
 def joblib_rate(jobs: list[Job], cores: int) -> float | None:
@@ -198,9 +221,10 @@ def median_rates(jobs: list[Job], cores: int, reps: int, lengths: list[int] | No
     taken within one repetition (its rows run one after the other), and the table
     gives the median of those paired ratios and their range."""
     raw = RawReplay(jobs, lengths)
+    together = ConcurrentRaw(jobs, cores, reps, lengths)
     warm_ev = BatchEvaluator(cores, cache_size=2 * len(jobs))
     _, first = batched_rate(jobs, cores, warm_ev)
-    rates: dict[str, list[float]] = {"raw": [], "cold": [], "warm": [], "joblib": []}
+    rates: dict[str, list[float]] = {"raw": [], "cold": [], "warm": [], "joblib": [], "concurrent": []}
     for _ in range(reps):
         rates["raw"].append(raw.rate())
         rates["cold"].append(batched_rate(jobs, cores)[0])
@@ -210,17 +234,19 @@ def median_rates(jobs: list[Job], cores: int, reps: int, lengths: list[int] | No
         g = joblib_rate(jobs, cores) if with_joblib else None
         if g is not None:
             rates["joblib"].append(g)
+        rates["concurrent"].append(together.rate())
     warm_ev.close()
-    concurrent = concurrent_raw_rates(jobs, cores, reps, lengths)
+    together.close()
     arr = {k: np.array(v) for k, v in rates.items() if v}
     limit = arr["raw"] * cores
-    ratios = {f"{k}/limit": arr[k] / limit for k in ("cold", "warm")}
+    ratios = {f"{k}/limit": arr[k] / limit for k in ("cold", "warm", "concurrent")}
+    ratios.update({f"{k}/concurrent": arr[k] / arr["concurrent"] for k in ("cold", "warm")})
     if "joblib" in arr:
         ratios.update({f"{k}/joblib": arr[k] / arr["joblib"] for k in ("cold", "warm")})
         ratios["joblib/limit"] = arr["joblib"] / limit
     out = {k: float(np.median(v)) for k, v in arr.items()}
-    out["concurrent"] = float(np.median(concurrent))
     out["ratios"] = ratios
+    out["bound"] = lockstep_bound([r.steps for r in first], cores)
     out["mean_steps"] = float(np.mean([r.steps for r in first]))
     return out
 
@@ -279,24 +305,29 @@ def throughput_tables(args, cores: int) -> None:
                    f"(mean {gr['mean_steps']:.0f} steps)", gr))
 
     print(f"## Throughput (MuJoCo steps per second, policy included; {args.reps} interleaved repetitions)\n")
-    print("Rates are medians; ratios are medians of the ratios within each repetition, (min–max).\n")
-    print("| episodes | path | steps/s | × physics limit | × joblib+Gymnasium |")
-    print("|---|---|---:|---:|---:|")
+    print("Rates are medians; ratios are medians of the ratios within each repetition, (min–max). "
+          f"*× {cores} at once*: against raw mj_step in {cores} processes at the same time, measured in the "
+          "same repetition (what the cores delivered together just then).\n")
+    print(f"| episodes | path | steps/s | × physics limit | × {cores} at once | × joblib+Gymnasium |")
+    print("|---|---|---:|---:|---:|---:|")
     for label, rr in blocks:
         limit = rr["raw"] * cores
         q = rr["ratios"]
-        print(f"| {label} | raw mj_step, 1 thread | {rr['raw']:,.0f} | {1 / cores:.2f} | |")
-        print(f"| {label} | physics limit (1 thread × {cores}) | {limit:,.0f} | 1.00 | |")
+        print(f"| {label} | raw mj_step, 1 thread | {rr['raw']:,.0f} | {1 / cores:.2f} | | |")
+        print(f"| {label} | physics limit (1 thread × {cores}) | {limit:,.0f} | 1.00 | | |")
         print(f"| {label} | raw mj_step, {cores} processes at once | {rr['concurrent']:,.0f} "
-              f"| {rr['concurrent'] / limit:.2f} | |")
+              f"| {_ratio(q['concurrent/limit'])} | 1.00 | |")
         if "joblib" not in rr:
-            print(f"| {label} | joblib + Gymnasium | (joblib not installed) | | |")
+            print(f"| {label} | joblib + Gymnasium | (joblib not installed) | | | |")
         else:
             print(f"| {label} | joblib + Gymnasium, {cores} processes | {rr['joblib']:,.0f} "
-                  f"| {_ratio(q['joblib/limit'])} | 1.00 |")
+                  f"| {_ratio(q['joblib/limit'])} | | 1.00 |")
         for kind, what in (("cold", "builds the models"), ("warm", "cached models")):
             print(f"| {label} | batched, {cores} threads, {kind} ({what}) | {rr[kind]:,.0f} "
-                  f"| {_ratio(q[f'{kind}/limit'])} | {_ratio(q.get(f'{kind}/joblib'))} |")
+                  f"| {_ratio(q[f'{kind}/limit'])} | {_ratio(q[f'{kind}/concurrent'])} "
+                  f"| {_ratio(q.get(f'{kind}/joblib'))} |")
+        print(f"| {label} | lockstep bound of these episode lengths on {cores} threads | "
+              f"| {rr['bound']:.2f} | | |")
     print()
 
 
