@@ -20,8 +20,8 @@ How a ``map`` runs:
    (``set_models``), on ``threads`` threads. A control step of a set of
    simulations is one batched controller forward pass, one
    ``step(ids, nstep=frame_skip)``, then the reward terms and termination
-   checks of ``coevo.physics`` on their arrays; ended episodes are not stepped
-   again.
+   checks of ``coevo.physics``, compiled over the rows (``kernel.advance``);
+   ended episodes are not stepped again.
 4. After a ``map``, ``malloc_trim`` gives freed heap memory back (glibc).
 
 Why the results are the environment's, bit for bit:
@@ -312,10 +312,10 @@ class _Episodes:
     pass into ``ctrl``), ``Batch.step(ids)``, then ``advance(ids, error)`` (the
     environment's ``step`` after the physics, and ``rollout``'s sums).
 
-    Per-step work is Python between batched steps, so it is done in as few numpy
-    calls as the arithmetic allows: every array op runs over all n rows (views
-    of the batch's state and outputs, no gathers) and updates only the running
-    rows through ``where=`` masks; the reward is ``physics.reward_terms``'s
+    Per-step work runs serially between batched steps, so it is kept short: the
+    forward pass is one numpy pass over all n rows (ended ones too: no gathers),
+    and the bookkeeping is one compiled loop over the rows (``kernel.advance``) on
+    views of the batch's state and outputs; the reward is ``physics.reward_terms``'s
     arithmetic, operation for operation, with its constant terms (a contact cost
     of weight 0, a survive term that is not computed) precomputed."""
 
