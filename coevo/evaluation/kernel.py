@@ -32,14 +32,25 @@ assert REASONS[NON_FINITE] == "non_finite" and REASONS[EDGE] == "edge" and REASO
 assert REASONS[FLIPPED] == "flipped" and REASONS[STALLED] == "stalled" and REASONS[TIME_LIMIT] == physics.TIME_LIMIT
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _compiled(func):
+    """``numba.njit``: IEEE arithmetic (no fast-math), numpy's error model, no GIL
+    held; cached on disk (next to this file, else numba's user-wide cache) unless no
+    cache location is writable, then compiled once per process (~1 s)."""
+    options = {"nogil": True, "error_model": "numpy"}
+    try:
+        return numba.njit(cache=True, **options)(func)
+    except RuntimeError:  # numba: "cannot cache function ...: no locator available"
+        return numba.njit(**options)(func)
+
+
+@_compiled
 def up_z(w: float, x: float, y: float, z: float) -> float:
     """``physics.up_z`` of one quaternion: ``1 - 2 (x² + y²) / (w² + x² + y² + z²)``, sums left to right."""
     w2, x2, y2, z2 = w * w, x * x, y * y, z * z
     return 1.0 - 2.0 * (x2 + y2) / (((w2 + x2) + y2) + z2)
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@_compiled
 def advance(
     active, steps, code, qv, x_after, x_before, ctrl_cost, contact, survive, warn, error, healthy,
     half_x, half_y, x_hist, total, terms, final_x, obs,

@@ -113,3 +113,16 @@ def test_advance_is_the_numpy_bookkeeping():
                 assert np.array_equal(np.signbit(got[key]), np.signbit(want[key])), (trial, key)
         assert np.array_equal(got["x_hist"][run0], want["x_hist"][run0]), trial
     assert seen == {"", *physics.TERMINATION_REASONS, physics.TIME_LIMIT}
+
+
+def test_kernel_compiles_without_a_writable_cache():
+    """No writable numba cache location (a read-only install, no home): compiled per process instead."""
+    import subprocess
+    import sys
+
+    code = ("from numba.core import caching\n"
+            "caching.CacheImpl._locator_classes = []\n"  # what numba has when nothing is writable
+            "from coevo.evaluation import kernel\n"
+            "assert kernel.up_z(0.0, 1.0, 0.0, 0.0) == -1.0\n"
+            "assert type(kernel.advance._cache).__name__ == 'NullCache'\n")  # not cached, still compiled
+    subprocess.run([sys.executable, "-c", code], check=True)
