@@ -131,14 +131,24 @@ class RawReplay:
         return count / elapsed
 
 
+WAIT_S = 900
+"""Longest wait for a replay process (a repetition's replay takes seconds): a worker
+that died, or an error here, ends the run instead of hanging it."""
+
+
 def _concurrent_worker(jobs, lengths, barrier, out, reps) -> None:
+    from threading import BrokenBarrierError
+
     raw = RawReplay(jobs, lengths)
-    barrier.wait()  # ready (recorded): the first timed call finds the other rows quiet
-    for _ in range(reps):
-        barrier.wait()
-        t0 = time.perf_counter()
-        raw.rate()
-        out.put((raw.count, time.perf_counter() - t0))  # (steps, wall)
+    try:
+        barrier.wait(WAIT_S)  # ready (recorded): the first timed call finds the other rows quiet
+        for _ in range(reps):
+            barrier.wait(WAIT_S)
+            t0 = time.perf_counter()
+            raw.rate()
+            out.put((raw.count, time.perf_counter() - t0))  # (steps, wall)
+    except BrokenBarrierError:  # the main process gave up (an error, or it timed out)
+        return
 
 
 class ConcurrentRaw:
@@ -146,7 +156,8 @@ class ConcurrentRaw:
     times, each time when ``rate()`` is called (so that it pairs with the rows
     measured just before it): what the cores deliver at once, which on a shared or
     virtual machine can be less (or, with turbo, more) than cores x one thread.
-    The processes wait at a barrier between calls, idle."""
+    The processes wait at a barrier between calls, idle; a context manager, whose
+    exit (also on an error) releases and ends them."""
 
     def __init__(self, jobs: list[Job], cores: int, reps: int, lengths: list[int] | None = None) -> None:
         import multiprocessing as mp
@@ -154,20 +165,34 @@ class ConcurrentRaw:
         ctx = mp.get_context("spawn")
         self.cores = cores
         self.barrier, self.out = ctx.Barrier(cores + 1), ctx.Queue()  # the workers and this process
-        self.procs = [ctx.Process(target=_concurrent_worker, args=(jobs, lengths, self.barrier, self.out, reps))
-                      for _ in range(cores)]
+        self.procs = [ctx.Process(target=_concurrent_worker, args=(jobs, lengths, self.barrier, self.out, reps),
+                                  daemon=True) for _ in range(cores)]
         for p in self.procs:
             p.start()
-        self.barrier.wait()  # every worker has recorded its episodes
+        try:
+            self.barrier.wait(WAIT_S)  # every worker has recorded its episodes
+        except BaseException:
+            self.close()
+            raise
 
     def rate(self) -> float:
-        self.barrier.wait()  # all start together: their steps over the longest wall
-        done = [self.out.get() for _ in range(self.cores)]
+        self.barrier.wait(WAIT_S)  # all start together: their steps over the longest wall
+        done = [self.out.get(timeout=WAIT_S) for _ in range(self.cores)]
         return sum(n for n, _ in done) / max(w for _, w in done)
 
     def close(self) -> None:
+        self.barrier.abort()  # workers still waiting return; finished ones have exited
         for p in self.procs:
-            p.join()
+            p.join(timeout=10)
+            if p.is_alive():
+                p.terminate()
+                p.join()
+
+    def __enter__(self) -> "ConcurrentRaw":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
 
 def lockstep_bound(lengths: list[int], cores: int) -> float:
@@ -221,22 +246,19 @@ def median_rates(jobs: list[Job], cores: int, reps: int, lengths: list[int] | No
     taken within one repetition (its rows run one after the other), and the table
     gives the median of those paired ratios and their range."""
     raw = RawReplay(jobs, lengths)
-    together = ConcurrentRaw(jobs, cores, reps, lengths)
-    warm_ev = BatchEvaluator(cores, cache_size=2 * len(jobs))
-    _, first = batched_rate(jobs, cores, warm_ev)
     rates: dict[str, list[float]] = {"raw": [], "cold": [], "warm": [], "joblib": [], "concurrent": []}
-    for _ in range(reps):
-        rates["raw"].append(raw.rate())
-        rates["cold"].append(batched_rate(jobs, cores)[0])
-        w, again = batched_rate(jobs, cores, warm_ev)
-        assert again == first
-        rates["warm"].append(w)
-        g = joblib_rate(jobs, cores) if with_joblib else None
-        if g is not None:
-            rates["joblib"].append(g)
-        rates["concurrent"].append(together.rate())
-    warm_ev.close()
-    together.close()
+    with ConcurrentRaw(jobs, cores, reps, lengths) as together, BatchEvaluator(cores, cache_size=2 * len(jobs)) as warm_ev:
+        _, first = batched_rate(jobs, cores, warm_ev)
+        for _ in range(reps):
+            rates["raw"].append(raw.rate())
+            rates["cold"].append(batched_rate(jobs, cores)[0])
+            w, again = batched_rate(jobs, cores, warm_ev)
+            assert again == first
+            rates["warm"].append(w)
+            g = joblib_rate(jobs, cores) if with_joblib else None
+            if g is not None:
+                rates["joblib"].append(g)
+            rates["concurrent"].append(together.rate())
     arr = {k: np.array(v) for k, v in rates.items() if v}
     limit = arr["raw"] * cores
     ratios = {f"{k}/limit": arr[k] / limit for k in ("cold", "warm", "concurrent")}

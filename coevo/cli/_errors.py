@@ -9,6 +9,8 @@ from typing import Iterator
 
 import typer
 
+from coevo.evaluation.backends import BackendUnavailable
+
 EXIT_BAD_INPUT = 2
 
 
@@ -20,10 +22,11 @@ def fail(message: str, code: int = EXIT_BAD_INPUT) -> "typer.Exit":
 
 @contextlib.contextmanager
 def user_errors() -> Iterator[None]:
-    """Turn the errors bad input raises (ValueError, FileNotFoundError, ...) into one line."""
+    """Turn the errors bad input raises (ValueError, FileNotFoundError, ...) and a
+    backend's missing dependency (``BackendUnavailable``) into one line."""
     try:
         yield
-    except (ValueError, FileNotFoundError, FileExistsError, NotADirectoryError, KeyError) as exc:
+    except (ValueError, FileNotFoundError, FileExistsError, NotADirectoryError, KeyError, BackendUnavailable) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         raise fail(str(msg)) from None
 

@@ -34,11 +34,20 @@ def _process(workers: int, address: str | None) -> Any:
     return LocalEvaluator(_cores(workers))
 
 
+BATCH_NEEDS = ("numba", "llvmlite")
+"""What the batch backend imports beyond coevo's other dependencies (its compiled bookkeeping)."""
+
+
 @BACKENDS("batch", "Batched simulation with mujoco.batch (workers: threads, 0 = one per core).")
 def _batch(workers: int, address: str | None) -> Any:
     try:
         from coevo.evaluation.batch import BatchEvaluator
     except ModuleNotFoundError as exc:
+        if exc.name in BATCH_NEEDS:  # coevo installed before numba became a dependency
+            raise BackendUnavailable(
+                f"the batch backend needs {exc.name} (a dependency of coevo): reinstall coevo "
+                f"(pip install -e .) or pip install {exc.name}; --backend process runs without it"
+            ) from None
         if exc.name != "coevo.evaluation.batch":
             raise
         raise BackendUnavailable("the batch backend is not available in this version of coevo (no coevo.evaluation.batch)") from None

@@ -12,7 +12,8 @@ It is ``coevo.physics``'s arithmetic, operation for operation and in the same
 order (no fast-math: IEEE results, no fused multiply-adds; numpy's error model: a
 division by zero gives inf or nan, as in numpy, not an exception), so the results are
 the same bits as the Gymnasium environment's; the tests against ``rollout``
-(tests/test_batch.py) and against ``physics``'s functions (tests/test_kernel.py)
+(tests/evaluation/test_batch.py) and against ``physics``'s functions
+(tests/evaluation/test_kernel.py)
 would fail if the two drifted apart.
 """
 

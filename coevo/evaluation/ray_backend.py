@@ -59,12 +59,23 @@ def split_contiguous(n: int, k: int) -> list[range]:
 
 
 def resolve_inner(inner: str) -> str:
-    """``"auto"``: ``"batch"`` when ``coevo.evaluation.batch`` exists, else ``"process"``."""
+    """``"auto"``: ``"batch"`` when ``coevo.evaluation.batch`` and what it needs
+    (``backends.BATCH_NEEDS``) are installed here, else ``"process"``."""
     if inner not in INNER_KINDS:
         raise ValueError(f"inner must be one of {', '.join(INNER_KINDS)} (got {inner!r})")
     if inner == "auto":
-        return "batch" if importlib.util.find_spec("coevo.evaluation.batch") is not None else "process"
+        from coevo.evaluation.backends import BATCH_NEEDS
+
+        names = ("coevo.evaluation.batch", *BATCH_NEEDS)
+        return "batch" if all(_installed(name) for name in names) else "process"
     return inner
+
+
+def _installed(module: str) -> bool:
+    try:
+        return importlib.util.find_spec(module) is not None
+    except ValueError:  # sys.modules[module] is None: import blocked
+        return False
 
 
 def make_inner(inner: str, threads: int):

@@ -6,10 +6,15 @@ environment; this checks the kernel's pieces on inputs episodes rarely reach
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import numpy as np
+from clihelpers import coevo
 
 from coevo import physics
-from coevo.evaluation import kernel
+from coevo.evaluation import kernel, ray_backend
 
 
 def test_up_z_is_physics_up_z_bit_for_bit():
@@ -79,17 +84,36 @@ def _state(rng, n):
     }
 
 
+def _ties(st, half, k, stall_distance, w1):
+    """Rows 0-4 running, finite, no warnings, each on one threshold exactly (the
+    checks are strict: a tie does not end the episode), or non-finite only in the
+    last state column; returns row 0's up_z, to be used as the flip threshold."""
+    rows = slice(0, 5)
+    st["active"][rows], st["error"][rows], st["warn"][rows] = True, False, 0
+    qv = st["qv"]
+    qv[rows] = np.abs(qv[rows]) * 0.1  # finite, inside the field, not flipped (w > 0 small tilt below)
+    qv[rows, 3] = 1.0
+    qv[0, 3:7] = [0.8, 0.6, -0.3, 0.1]  # tilted: its up_z is the threshold
+    qv[1, 0] = half[0]  # |x| == half_x
+    qv[2, 1] = -half[1]  # |y| == half_y
+    qv[3, 0], st["x_hist"][3, (k + 1) % w1] = 1.0, 1.0 - stall_distance  # moved exactly stall_distance
+    qv[4, -1] = np.nan  # the last qvel only
+    st["x_after"][rows] = qv[rows, 0]
+    return float(physics.up_z(qv[0:1, :15])[0])
+
+
 def test_advance_is_the_numpy_bookkeeping():
     rng = np.random.default_rng(11)
     n = 400
     seen: set[str] = set()
     for trial in range(12):
-        s = physics.AntSettings(stall_window=7, stall_distance=0.5, flip_threshold=-0.3 + 0.1 * (trial % 3),
-                                terminate_when_unhealthy=bool(trial % 2), forward_reward_weight=(1.0, 0.7)[trial % 2])
         half = (2.5, 3.0)
         exact_contacts, survive_term = bool(trial % 4 < 2), bool(trial % 3 == 0)
         k = (3, 7, 8, 60)[trial % 4]  # before, at and after the stall window; the time limit
         want = _state(rng, n)
+        threshold = _ties(want, half, k, stall_distance=0.5, w1=8)
+        s = physics.AntSettings(stall_window=7, stall_distance=0.5, flip_threshold=(threshold, -0.3, -0.1)[trial % 3],
+                                terminate_when_unhealthy=bool(trial % 2), forward_reward_weight=(1.0, 0.7)[trial % 2])
         want["reason"] = np.full(n, "", dtype=object)
         got = {key: v.copy() if isinstance(v, np.ndarray) else v for key, v in want.items()}
         got["code"] = np.zeros(n, dtype=np.int8)
@@ -117,12 +141,26 @@ def test_advance_is_the_numpy_bookkeeping():
 
 def test_kernel_compiles_without_a_writable_cache():
     """No writable numba cache location (a read-only install, no home): compiled per process instead."""
-    import subprocess
-    import sys
-
     code = ("from numba.core import caching\n"
             "caching.CacheImpl._locator_classes = []\n"  # what numba has when nothing is writable
             "from coevo.evaluation import kernel\n"
             "assert kernel.up_z(0.0, 1.0, 0.0, 0.0) == -1.0\n"
             "assert type(kernel.advance._cache).__name__ == 'NullCache'\n")  # not cached, still compiled
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_without_numba_the_batch_backend_says_what_to_do(tmp_path, monkeypatch):
+    """coevo installed before numba was a dependency: one line naming it, exit 2; Ray's auto inner picks process."""
+    fake = tmp_path / "no-numba" / "numba"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text("raise ModuleNotFoundError(\"No module named 'numba'\", name='numba')\n")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(fake.parent), os.environ.get("PYTHONPATH")])))
+    p = coevo("train", "--out", str(tmp_path / "run"), env=env, check=False)  # the default backend: batch
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    (line,) = p.stderr.strip().splitlines()
+    assert line.startswith("error: the batch backend needs numba") and "--backend process" in line
+    assert not (tmp_path / "run").exists()
+
+    assert ray_backend.resolve_inner("auto") == "batch"
+    monkeypatch.setitem(sys.modules, "numba", None)  # import numba now fails here
+    assert ray_backend.resolve_inner("auto") == "process"
