@@ -31,13 +31,10 @@ def train(
     require_mujoco()
     if workers < 0:
         raise fail(f"--workers must be >= 0 (got {workers})")
-    from coevo.evaluation.backends import BackendUnavailable, make_evaluator
+    from coevo.evaluation.backends import make_evaluator
 
-    with user_errors():
-        try:
-            evaluator = make_evaluator(backend, workers, address)
-        except BackendUnavailable as exc:
-            raise fail(str(exc)) from None
+    with user_errors():  # a bad --backend/--address, or its missing dependency: one line
+        evaluator = make_evaluator(backend, workers, address)
     try:
         with user_errors():
             from coevo.config import load_config

@@ -329,10 +329,8 @@ class _Episodes:
         model0 = ants[0].model
         self.qpos, self.qvel, self.ctrl, self.xpos = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl"), b.bind("xpos")
         self.qv = _state_view(b, model0)  # (n, nq + nv): qpos then qvel
-        warn = sorted(int(w) for w in physics.INSTABILITY_WARNINGS)
-        contiguous = warn == list(range(warn[0], warn[-1] + 1))
-        self.warn = slice(warn[0], warn[-1] + 1) if contiguous else np.array(warn)
-        self.warn_counts = b.warning[:, self.warn, 1] if contiguous else None  # a view: live counts
+        self.warnings = b.warning[:, :, 1]  # a view: each simulation's warning counts since reset
+        self.warn_ids = np.array(sorted(int(w) for w in physics.INSTABILITY_WARNINGS))
         self.main = model0.body(s.main_body).id if isinstance(s.main_body, str) else int(s.main_body)
         self.dt = model0.opt.timestep * s.frame_skip  # MujocoEnv.dt
         self.brain = controller.unpack(weights)
@@ -433,10 +431,9 @@ class _Episodes:
             healthy, survive = self.no_healthy, self.survive0
         if error.any():
             self.error[ids[error]] = True
-        warn = self.warn_counts if self.warn_counts is not None else self.b.warning[:, self.warn, 1]
         kernel.advance(
             self.active, self.steps, self.code, self.qv, self.x_after, self.x_before, self.ctrl_cost, contact,
-            survive, warn, self.error, healthy, self.half_x, self.half_y, self.x_hist, self.total, self.terms,
+            survive, self.warnings, self.warn_ids, self.error, healthy, self.half_x, self.half_y, self.x_hist, self.total, self.terms,
             self.final_x, self.obs,
             self.k, self.dt, s.forward_reward_weight, self.max_steps,
             -1 if self.window is None else self.window, s.stall_distance,

@@ -53,7 +53,7 @@ def up_z(w: float, x: float, y: float, z: float) -> float:
 
 @_compiled
 def advance(
-    active, steps, code, qv, x_after, x_before, ctrl_cost, contact, survive, warn, error, healthy,
+    active, steps, code, qv, x_after, x_before, ctrl_cost, contact, survive, warnings, warn_ids, error, healthy,
     half_x, half_y, x_hist, total, terms, final_x, obs,
     k, dt, forward_weight, max_steps, window, stall_distance, flip_threshold,
     edges, unhealthy, flips, exact_contacts, survive_term,
@@ -64,8 +64,8 @@ def advance(
     ``rollout``'s sums): ``steps[i] += 1``; the reward ``(forward + survive) -
     (ctrl_cost + contact)`` with ``forward = (x_after - x_before) / dt *
     forward_weight``; a blow-up (a non-finite state or reward, an instability
-    warning count ``warn[i] > 0``, or ``error[i]``) adds nothing and keeps the last
-    finite x; else the reward and its terms are summed into ``total``/``terms``
+    warning, i.e. a count ``warnings[i, w] > 0`` for a ``w`` in ``warn_ids``, or
+    ``error[i]``) adds nothing and keeps the last finite x; else the reward and its terms are summed into ``total``/``terms``
     (rows ``physics.REWARD_TERMS``; the contact row only if ``exact_contacts``,
     the survive row only if ``survive_term``) and ``obs`` is the new state but x, y.
     The end checks (each only where enabled: ``edges``, ``unhealthy`` from
@@ -88,8 +88,8 @@ def advance(
         for j in range(qv.shape[1]):
             if not np.isfinite(qv[i, j]):
                 blown = True
-        for j in range(warn.shape[1]):
-            if warn[i, j] != 0:
+        for w in warn_ids:
+            if warnings[i, w] != 0:
                 blown = True
         c = RUNNING
         x = qv[i, 0]

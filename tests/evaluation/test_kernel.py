@@ -121,7 +121,7 @@ def test_advance_is_the_numpy_bookkeeping():
         ended_want = _reference_step(want, k, s, half, exact_contacts, survive_term)
         ended = kernel.advance(
             got["active"], got["steps"], got["code"], got["qv"], got["x_after"], got["x_before"],
-            got["ctrl_cost"], got["contact"], got["survive"], got["warn"], got["error"], got["healthy"],
+            got["ctrl_cost"], got["contact"], got["survive"], got["warn"], np.arange(3), got["error"], got["healthy"],
             np.full(n, half[0]), np.full(n, half[1]), got["x_hist"], got["total"], got["terms"], got["final_x"],
             got["obs"], k, got["dt"], s.forward_reward_weight, got["max_steps"], s.stall_window,
             s.stall_distance, s.flip_threshold, True, s.terminate_when_unhealthy, True, exact_contacts,
