@@ -16,13 +16,16 @@ within one repetition, with their range: a virtual machine's speed drifts by
   same time in each repetition, what the cores actually deliver together (on a
   virtual machine the second core may deliver less), and each batched rate
   against it, paired;
-- **batched**: ``BatchEvaluator(threads).map(jobs)`` for one generation (a
-  population of random bodies and brains on one terrain), MuJoCo steps per
-  second (``sum(steps) * frame_skip`` over the wall time, policy included);
+- **batched**: for one generation (a population of random bodies and brains on
+  one terrain), MuJoCo steps per second (``sum(steps) * frame_skip`` over the
+  wall time, policy included), on the ``batch`` backend (``BatchPool``: ``cores``
+  worker processes, each a one-thread batch of its share) and on ``batch-threads``
+  (``BatchEvaluator(cores)``: one batch on ``cores`` threads, in lockstep);
   *cold*: a fresh evaluator, which builds every model inside ``map`` (a
   trainer's generation: new bodies, so ``physics.build``'s spawn-geometry cache is
-  cleared first; its terrain cache stays, as in a run); *warm*: the models are in its cache (the
-  stepping loop alone);
+  cleared first, in the workers too; its terrain cache stays, as in a run; the pool's
+  workers are started before timing, as in a run after its first generation);
+  *warm*: the models are in its cache (the stepping loop alone);
 - **joblib + Gymnasium**: ``rollout`` (the Gymnasium environment and the same
   controller) per job on ``joblib.Parallel(n_jobs=cores)`` processes, workers
   started before timing; it builds each model too, so compare it with *cold*.
@@ -31,12 +34,14 @@ Episodes run to ``--steps`` (terminations off) so every row does the same
 physics; the second block runs the study's terminations (stall 300, flip -0.75),
 where episodes end at different steps; the third is a trainer's generation, the
 population on two environments (flat, rough) in one ``map``, study terminations.
-Each block ends with the lockstep bound of its episode lengths (``lockstep_bound``):
-with terminations, the steps where an odd or small number of episodes still runs
-leave a thread idle. Then the scaling with threads (1, 2, ...) and population (8, 23, 49: a validation, 96), warm,
+Each block ends with the bounds its episode lengths set: ``shares_bound`` for the
+workers' shares (the largest share's steps against the mean share's) and
+``lockstep_bound`` for one batch on threads (the steps where an odd or small number
+of episodes still runs leave a thread idle). Then the scaling with workers (1, then
+processes and threads) and population (8, 23, 49: a validation, 96), warm,
 ``--scaling-steps`` long.
 
-Not a test (wall times are never asserted); it takes about six minutes. Needs
+Not a test (wall times are never asserted); about ten minutes with ``--reps 5``. Needs
 ``joblib`` (not a dependency of coevo).
 """
 
@@ -54,6 +59,7 @@ from gymnasium.utils import seeding
 from coevo import controller, physics
 from coevo import morphology as M
 from coevo.evaluation.batch import BatchEvaluator, default_threads
+from coevo.evaluation.batch_pool import BatchPool
 from coevo.evaluation.pool import Job, run_job
 
 STUDY = {"contact_cost_weight": 0.0, "healthy_reward": 0.0, "terminate_when_unhealthy": False}
@@ -205,6 +211,14 @@ def lockstep_bound(lengths: list[int], cores: int) -> float:
     return float(running.sum() / (cores * np.ceil(running / cores).sum()))
 
 
+def shares_bound(lengths: list[int], cores: int) -> float:
+    """The best the ``batch`` backend's workers can do with these episode lengths:
+    job k goes to worker k mod cores, each runs its share on its own, so at most
+    sum / (cores * the largest share's sum) of the physics limit (equal cost per step)."""
+    sums = [sum(lengths[w::cores]) for w in range(cores)]
+    return float(sum(sums) / (cores * max(sums)))
+
+
 def joblib_rate(jobs: list[Job], cores: int) -> float | None:
     try:
         from joblib import Parallel, delayed
@@ -221,12 +235,16 @@ def joblib_rate(jobs: list[Job], cores: int) -> float | None:
     return physics_steps(results) / wall
 
 
-def batched_rate(jobs: list[Job], threads: int, ev: BatchEvaluator | None = None) -> tuple[float, list]:
+def batched_rate(jobs: list[Job], threads: int, ev: BatchEvaluator | BatchPool | None = None,
+                 cold: bool = False) -> tuple[float, list]:
     """Physics steps per second of one ``map`` and its results: on ``ev`` (warm
-    if it has seen the jobs), else on a fresh evaluator (cold: builds every model)."""
+    if it has seen the jobs; ``cold``: its caches dropped first, so it builds every
+    model), else on a fresh ``BatchEvaluator(threads)`` (cold)."""
     own = ev is None
     if own:  # a trainer's generation builds new bodies: no spawn geometry cached from an earlier run
         physics._geometry.cache_clear()
+    elif cold:
+        ev.clear()
     ev = ev or BatchEvaluator(threads)
     try:
         t0 = time.perf_counter()
@@ -239,18 +257,30 @@ def batched_rate(jobs: list[Job], threads: int, ev: BatchEvaluator | None = None
 
 
 def median_rates(jobs: list[Job], cores: int, reps: int, lengths: list[int] | None = None,
-                 with_joblib: bool = True) -> dict:
+                 with_joblib: bool = True, also: tuple[int, ...] = ()) -> dict:
     """Rates over ``reps`` interleaved repetitions, and each repetition's ratios.
 
     A virtual machine's speed drifts by ±20 % within minutes, so every ratio is
     taken within one repetition (its rows run one after the other), and the table
     gives the median of those paired ratios and their range."""
     raw = RawReplay(jobs, lengths)
-    rates: dict[str, list[float]] = {"raw": [], "cold": [], "warm": [], "joblib": [], "concurrent": []}
-    with ConcurrentRaw(jobs, cores, reps, lengths) as together, BatchEvaluator(cores, cache_size=2 * len(jobs)) as warm_ev:
+    rows = ("cold", "warm", "pool_cold", "pool_warm", *(f"pool{p}_warm" for p in also))
+    rates: dict[str, list[float]] = {k: [] for k in ("raw", *rows, "joblib", "concurrent")}
+    extra = {p: BatchPool(p, cache_size=2 * len(jobs)) for p in also}  # more processes than cores
+    with ConcurrentRaw(jobs, cores, reps, lengths) as together, \
+            BatchEvaluator(cores, cache_size=2 * len(jobs)) as warm_ev, \
+            BatchPool(cores, cache_size=2 * len(jobs)) as pool:
         _, first = batched_rate(jobs, cores, warm_ev)
+        for ev in (pool, *extra.values()):
+            assert batched_rate(jobs, cores, ev)[1] == first  # starts the workers, fills their caches
         for _ in range(reps):
             rates["raw"].append(raw.rate())
+            for p, ev in extra.items():
+                rates[f"pool{p}_warm"].append(batched_rate(jobs, cores, ev)[0])
+            rates["pool_cold"].append(batched_rate(jobs, cores, pool, cold=True)[0])
+            w, again = batched_rate(jobs, cores, pool)
+            assert again == first
+            rates["pool_warm"].append(w)
             rates["cold"].append(batched_rate(jobs, cores)[0])
             w, again = batched_rate(jobs, cores, warm_ev)
             assert again == first
@@ -259,16 +289,19 @@ def median_rates(jobs: list[Job], cores: int, reps: int, lengths: list[int] | No
             if g is not None:
                 rates["joblib"].append(g)
             rates["concurrent"].append(together.rate())
+    for ev in extra.values():
+        ev.close()
     arr = {k: np.array(v) for k, v in rates.items() if v}
     limit = arr["raw"] * cores
-    ratios = {f"{k}/limit": arr[k] / limit for k in ("cold", "warm", "concurrent")}
-    ratios.update({f"{k}/concurrent": arr[k] / arr["concurrent"] for k in ("cold", "warm")})
+    ratios = {f"{k}/limit": arr[k] / limit for k in (*rows, "concurrent")}
+    ratios.update({f"{k}/concurrent": arr[k] / arr["concurrent"] for k in rows})
     if "joblib" in arr:
-        ratios.update({f"{k}/joblib": arr[k] / arr["joblib"] for k in ("cold", "warm")})
+        ratios.update({f"{k}/joblib": arr[k] / arr["joblib"] for k in rows})
         ratios["joblib/limit"] = arr["joblib"] / limit
     out = {k: float(np.median(v)) for k, v in arr.items()}
     out["ratios"] = ratios
     out["bound"] = lockstep_bound([r.steps for r in first], cores)
+    out["shares_bound"] = shares_bound([r.steps for r in first], cores)
     out["mean_steps"] = float(np.mean([r.steps for r in first]))
     return out
 
@@ -290,6 +323,8 @@ def main() -> None:
     ap.add_argument("--no-scaling", action="store_true")
     ap.add_argument("--scaling-only", action="store_true")
     ap.add_argument("--reps", type=int, default=5, help="interleaved repetitions (medians are printed)")
+    ap.add_argument("--also-processes", type=int, nargs="*", default=[],
+                    help="also the batch backend with these numbers of processes (warm), e.g. 2 per core")
     args = ap.parse_args()
     cores = args.threads or default_threads()
 
@@ -313,16 +348,16 @@ def main() -> None:
 def throughput_tables(args, cores: int) -> None:
     blocks = []
     jobs = make_jobs(args.population, args.terrain, args.steps, NO_TERMINATIONS)
-    blocks.append((f"{args.steps} steps, no terminations", median_rates(jobs, cores, args.reps)))
+    blocks.append((f"{args.steps} steps, no terminations", median_rates(jobs, cores, args.reps, also=tuple(args.also_processes))))
     study_jobs = make_jobs(args.population, args.terrain, args.steps, STUDY_TERMINATIONS)
     lengths = [res.steps for res in BatchEvaluator(cores).map(study_jobs)]
-    sr = median_rates(study_jobs, cores, args.reps, lengths)
+    sr = median_rates(study_jobs, cores, args.reps, lengths, also=tuple(args.also_processes))
     blocks.append((f"study terminations (mean {sr['mean_steps']:.0f} steps)", sr))
     # a trainer's generation: the population on each of its environments, one map
     gen_jobs = [j for terrain in ("flat", "rough") for j in
                 make_jobs(args.population, terrain, args.steps, STUDY_TERMINATIONS, seed=7)]
     lengths = [res.steps for res in BatchEvaluator(cores).map(gen_jobs)]
-    gr = median_rates(gen_jobs, cores, args.reps, lengths)
+    gr = median_rates(gen_jobs, cores, args.reps, lengths, also=tuple(args.also_processes))
     blocks.append((f"generation: {args.population} x (flat, rough), study terminations "
                    f"(mean {gr['mean_steps']:.0f} steps)", gr))
 
@@ -344,39 +379,48 @@ def throughput_tables(args, cores: int) -> None:
         else:
             print(f"| {label} | joblib + Gymnasium, {cores} processes | {rr['joblib']:,.0f} "
                   f"| {_ratio(q['joblib/limit'])} | | 1.00 |")
-        for kind, what in (("cold", "builds the models"), ("warm", "cached models")):
-            print(f"| {label} | batched, {cores} threads, {kind} ({what}) | {rr[kind]:,.0f} "
+        for kind, path in (("pool_cold", f"batch: {cores} processes, cold (builds the models)"),
+                           ("pool_warm", f"batch: {cores} processes, warm (cached models)"),
+                           ("cold", f"batch-threads: {cores} threads, cold"),
+                           ("warm", f"batch-threads: {cores} threads, warm"),
+                           *((f"pool{p}_warm", f"batch --workers {p}: {p} processes on {cores} cores, warm")
+                             for p in args.also_processes)):
+            print(f"| {label} | {path} | {rr[kind]:,.0f} "
                   f"| {_ratio(q[f'{kind}/limit'])} | {_ratio(q[f'{kind}/concurrent'])} "
                   f"| {_ratio(q.get(f'{kind}/joblib'))} |")
-        print(f"| {label} | lockstep bound of these episode lengths on {cores} threads | "
-              f"| {rr['bound']:.2f} | | |")
+        print(f"| {label} | bound of these episode lengths: {cores} worker shares / lockstep on {cores} threads | "
+              f"| {rr['shares_bound']:.2f} / {rr['bound']:.2f} | | |")
     print()
 
 
 def scaling_table(args, cores: int) -> None:
     print(f"## Scaling (warm, {args.scaling_steps} control steps, terminations off)\n")
-    thread_counts = sorted({1, 2, cores})
-    print("| population | " + " | ".join(f"{t} thread{'s' * (t > 1)}, steps/s" for t in thread_counts)
-          + f" | speed-up | × physics limit ({thread_counts[-1]} cores) |")
-    print("|---:|" + "---:|" * (len(thread_counts) + 2))
+    counts = sorted({2, cores} - {1})
+    print("| population | 1 worker, steps/s | " + " | ".join(f"{c} processes (batch) | {c} threads (batch-threads)" for c in counts)
+          + f" | speed-up, {counts[-1]} processes | × physics limit ({counts[-1]} cores): processes / threads |")
+    print("|---:|---:|" + "---:|" * (2 * len(counts) + 2))
     for pop in (8, 23, 49, 96):
         pj = make_jobs(pop, args.terrain, args.scaling_steps, NO_TERMINATIONS, seed=pop)
-        evs = {t: BatchEvaluator(t, cache_size=2 * pop) for t in thread_counts}
-        for ev in evs.values():
+        kinds = {"1": BatchEvaluator(1, cache_size=2 * pop)}
+        for c in counts:
+            kinds[f"p{c}"] = BatchPool(c, cache_size=2 * pop)
+            kinds[f"t{c}"] = BatchEvaluator(c, cache_size=2 * pop)
+        for ev in kinds.values():
             ev.map(pj)
         raw = RawReplay(pj)
-        runs: dict[int, list[float]] = {t: [] for t in thread_counts}
+        runs: dict[str, list[float]] = {k: [] for k in kinds}
         raws = []
         for _ in range(args.reps):
             raws.append(raw.rate())
-            for t, ev in evs.items():
-                runs[t].append(batched_rate(pj, t, ev)[0])
-        for ev in evs.values():
+            for k, ev in kinds.items():
+                runs[k].append(batched_rate(pj, 1, ev)[0])
+        for ev in kinds.values():
             ev.close()
-        rates = [float(np.median(runs[t])) for t in thread_counts]
-        lim = float(np.median(raws)) * thread_counts[-1]
-        print(f"| {pop} | " + " | ".join(f"{x:,.0f}" for x in rates)
-              + f" | {rates[-1] / rates[0]:.2f} | {rates[-1] / lim:.2f} |")
+        rates = {k: float(np.median(v)) for k, v in runs.items()}
+        top = counts[-1]
+        lim = float(np.median(raws)) * top
+        print(f"| {pop} | {rates['1']:,.0f} | " + " | ".join(f"{rates[f'p{c}']:,.0f} | {rates[f't{c}']:,.0f}" for c in counts)
+              + f" | {rates[f'p{top}'] / rates['1']:.2f} | {rates[f'p{top}'] / lim:.2f} / {rates[f't{top}'] / lim:.2f} |")
 
 
 if __name__ == "__main__":

@@ -60,7 +60,7 @@ def compare(
     suite: list[str] = typer.Option([], "--suite", help="train (interpolation) and/or test (extrapolation); default both."),
     entry: str = typer.Option("last", "--entry", help="Which archive entry of each run: last (the generalist), best, or N."),
     episodes: int = typer.Option(1, "--episodes", "-n", help="Episodes per environment."),
-    workers: int = typer.Option(0, "--workers", "-w", help="Simulation threads (0: one per core). Results do not depend on it."),
+    workers: int = typer.Option(0, "--workers", "-w", help="Worker processes of the batched evaluator (0: one per core). Results do not depend on it."),
     no_evaluate: bool = typer.Option(False, "--no-evaluate", help="Only use cached evaluations."),
     as_json: bool = typer.Option(False, "--json", help="One JSON document."),
 ) -> None:

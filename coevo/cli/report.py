@@ -18,7 +18,7 @@ def report(
     evaluate_suite: list[str] = typer.Option(["test"], "--evaluate-suite", help="Suite to evaluate where the entry has no score: test (default), train (cells outside the run's V). Repeatable."),
     max_envs: Optional[int] = typer.Option(None, "--max-envs", help="Evaluate at most N environments, evenly spread over those missing (the rest stay blank)."),
     episodes: int = typer.Option(1, "--episodes", "-n", help="Episodes per evaluated environment (coevo evaluate's seeds)."),
-    workers: int = typer.Option(0, "--workers", "-w", help="Simulation threads for the evaluation (0: one per core). Results do not depend on it."),
+    workers: int = typer.Option(0, "--workers", "-w", help="Worker processes of the batched evaluator (0: one per core). Results do not depend on it."),
     body: bool = typer.Option(True, "--body/--no-body", help="Render the generalist's body (offscreen OpenGL)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress display."),
 ) -> None:

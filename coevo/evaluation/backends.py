@@ -1,7 +1,10 @@
 """Evaluation backends: where ``coevo train --backend NAME`` runs its episodes.
 
-- ``process``: ``LocalEvaluator``, worker processes on this machine (the default);
-- ``batch``: ``coevo.evaluation.batch.BatchEvaluator``, batched simulation on threads;
+- ``process``: ``LocalEvaluator``, the Gymnasium environment on worker processes;
+- ``batch``: ``coevo.evaluation.batch_pool.BatchPool``, batched simulation on worker
+  processes, each a one-thread ``BatchEvaluator`` (the default);
+- ``batch-threads``: ``coevo.evaluation.batch.BatchEvaluator``, one batch on threads of
+  this process (one process's memory; slower on several cores: it steps in lockstep);
 - ``ray``: ``RayEvaluator``, chunks of the population on Ray actors, locally or on a
   cluster (``address``); needs the ``ray`` extra.
 
@@ -38,10 +41,10 @@ BATCH_NEEDS = ("numba", "llvmlite")
 """What the batch backend imports beyond coevo's other dependencies (its compiled bookkeeping)."""
 
 
-@BACKENDS("batch", "Batched simulation with mujoco.batch (workers: threads, 0 = one per core).")
-def _batch(workers: int, address: str | None) -> Any:
+def _import_batch() -> Any:
+    """``coevo.evaluation.batch``, or ``BackendUnavailable`` saying what is missing."""
     try:
-        from coevo.evaluation.batch import BatchEvaluator
+        from coevo.evaluation import batch
     except ModuleNotFoundError as exc:
         if exc.name in BATCH_NEEDS:  # coevo installed before numba became a dependency
             raise BackendUnavailable(
@@ -51,7 +54,20 @@ def _batch(workers: int, address: str | None) -> Any:
         if exc.name != "coevo.evaluation.batch":
             raise
         raise BackendUnavailable("the batch backend is not available in this version of coevo (no coevo.evaluation.batch)") from None
-    return BatchEvaluator(_cores(workers))
+    return batch
+
+
+@BACKENDS("batch", "Batched simulation with mujoco.batch on worker processes (workers: processes, 0 = one per core).")
+def _batch(workers: int, address: str | None) -> Any:
+    _import_batch()
+    from coevo.evaluation.batch_pool import BatchPool
+
+    return BatchPool(_cores(workers))
+
+
+@BACKENDS("batch-threads", "One mujoco.batch on threads of this process (workers: threads, 0 = one per core).")
+def _batch_threads(workers: int, address: str | None) -> Any:
+    return _import_batch().BatchEvaluator(_cores(workers))
 
 
 @BACKENDS("ray", "Ray actors, each with its own evaluator (workers: actors, 0 = one per CPU of the cluster).")
@@ -70,7 +86,7 @@ def make_evaluator(backend: str, workers: int = 0, address: str | None = None) -
     """The evaluator of a backend (``BACKENDS`` names them).
 
     Args:
-        backend: ``"process"``, ``"batch"`` or ``"ray"``.
+        backend: ``"process"``, ``"batch"``, ``"batch-threads"`` or ``"ray"``.
         workers: processes, threads or actors (the backend's unit); 0: one per core
             (for ``ray``, per CPU of the cluster).
         address: ``ray`` only: the cluster to join; None starts a local Ray instance.

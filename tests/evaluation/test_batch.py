@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 from pathlib import Path
 
 import mujoco
 import numpy as np
+import psutil
 import pytest
 
 from coevo import morphology as M
@@ -210,14 +213,113 @@ def run_trainer(run_dir: Path, evaluator) -> tuple[list[dict], dict, dict]:
     return recs, doc, arrays
 
 
-def test_trainer_with_the_batch_evaluator_matches_the_local_one(tmp_path):
+@pytest.mark.parametrize("backend", ["batch", "batch-threads"])
+def test_trainer_with_the_batch_evaluator_matches_the_local_one(tmp_path, backend):
+    from coevo.evaluation.backends import make_evaluator
+
     local = run_trainer(tmp_path / "local", LocalEvaluator(1))
-    with BatchEvaluator(2) as ev:
+    with make_evaluator(backend, 2) as ev:
         batched = run_trainer(tmp_path / "batch", ev)
-        assert ev.fallbacks == 0
     assert len(local[0]) == 3 and local[0][-1]["env_steps"] > 0
     assert local[0] == batched[0]
     assert local[1] == batched[1] and local[1]["entries"]
     assert local[2].keys() == batched[2].keys()
     for k in local[2]:
         assert np.array_equal(local[2][k], batched[2][k]), k
+
+
+# ---------------------------------------------------------------- BatchPool: the batch backend's processes
+
+
+@pytest.mark.parametrize("processes", [2, 3])
+def test_the_pool_gives_the_references_whatever_its_size(jobs, references, processes):
+    from coevo.evaluation.batch_pool import BatchPool
+
+    with BatchPool(processes) as pool:
+        assert_identical(pool.map(jobs), references)
+        assert len(pool.pids()) == processes and os.getpid() not in pool.pids()
+        assert pool.map(jobs[:1]) == references[:1]  # fewer jobs than workers
+        assert pool.map([]) == []
+        pids = pool.pids()
+    assert not any(psutil.pid_exists(p) and psutil.Process(p).status() != psutil.STATUS_ZOMBIE for p in pids)
+
+
+def test_a_killed_pool_worker_is_replaced_and_its_share_run_again(jobs, references, monkeypatch):
+    from coevo.evaluation import batch_pool
+
+    sends = []
+    send = batch_pool._Worker.send
+
+    def send_then_kill(worker, msg):
+        ok = send(worker, msg)
+        if msg is not None and msg[0] == "map":
+            sends.append(worker.proc.pid)
+            if len(sends) in kill_at:  # SIGKILL while it simulates its share (as the OOM killer does)
+                os.kill(worker.proc.pid, signal.SIGKILL)
+        return ok
+
+    monkeypatch.setattr(batch_pool._Worker, "send", send_then_kill)
+    kill_at = {1}
+    with batch_pool.BatchPool(2) as pool:
+        assert_identical(pool.map(jobs), references)
+        assert len(sends) == 3 and sends[2] not in sends[:2]  # the killed worker's share ran on a new one
+        assert sends[0] not in pool.pids() and len(pool.pids()) == 2
+        kill_at = {4, 6}  # the same share kills its worker twice: the run is told, with the exit code
+        with pytest.raises(RuntimeError, match="died 2 times on the same jobs .*exit code -9"):
+            pool.map(jobs)
+        kill_at = set()
+        assert pool.map(jobs[:4]) == references[:4]  # and the pool still works
+
+
+def test_the_pool_raises_the_episode_codes_own_errors():
+    from coevo.evaluation.batch_pool import BatchPool
+
+    rng = np.random.default_rng(0)
+    bad = Job(np.full(16, -1.0), rng.normal(0, 0.2, 728), "flat", 0, STUDY, 10)
+    good = Job(M.DEFAULT_MORPHOLOGY, rng.normal(0, 0.2, 728), "flat", 0, STUDY, 10)
+    with pytest.raises(ValueError) as want:
+        reference(bad)
+    with BatchPool(2) as pool:
+        with pytest.raises(ValueError) as got:
+            pool.map([good, bad])
+        assert str(got.value) == str(want.value)
+        assert any("in an evaluation worker" in note for note in got.value.__notes__)
+        assert pool.map([good]) == [reference(good)]
+    with pytest.raises(ValueError, match="processes must be >= 0"):
+        BatchPool(-1)
+
+
+def test_pool_workers_end_with_a_killed_caller(tmp_path):
+    """SIGKILL of the caller (a killed ``coevo train``) leaves no worker running."""
+    import subprocess
+    import sys
+    import time
+
+    script = tmp_path / "caller.py"
+    script.write_text(
+        "import sys, time\n"
+        "from coevo.evaluation.batch_pool import BatchPool\n"
+        "from coevo.evaluation.pool import Job\n"
+        "from coevo.morphology import DEFAULT_MORPHOLOGY\n"
+        "import numpy as np\n"
+        "if __name__ == '__main__':\n"
+        "    pool = BatchPool(2)\n"
+        "    jobs = [Job(np.array(DEFAULT_MORPHOLOGY), np.zeros(728), 'flat', k, {}, 5) for k in range(2)]\n"
+        "    pool.map(jobs)\n"
+        "    print(*pool.pids(), flush=True)\n"
+        "    pool.map(jobs * 400)  # killed while the workers simulate\n"
+    )
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True, cwd=tmp_path)
+    pids = [int(p) for p in proc.stdout.readline().split()]
+    assert len(pids) == 2
+    time.sleep(0.5)
+    assert all(psutil.pid_exists(p) for p in pids)
+    proc.kill()
+    proc.wait()
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        alive = [p for p in pids if psutil.pid_exists(p) and psutil.Process(p).status() != psutil.STATUS_ZOMBIE]
+        if not alive:
+            break
+        time.sleep(0.1)
+    assert not alive

@@ -9,16 +9,16 @@ from coevo.evaluation.pool import INVALID_MODEL, Job, LocalEvaluator
 from coevo.morphology import DEFAULT_MORPHOLOGY
 
 
-@pytest.mark.parametrize("backend", ["process", "batch"])
+@pytest.mark.parametrize("backend", ["process", "batch", "batch-threads"])
 def test_uncompilable_body_scores_minus_inf_and_others_run(backend):
-    from coevo.evaluation.batch import BatchEvaluator
+    from coevo.evaluation.backends import make_evaluator
 
     thin = np.array(DEFAULT_MORPHOLOGY)
     thin[[0, 1]] = 1e-7  # MuJoCo: "fromto points too close" / mass below mjMINVAL
     w = np.random.default_rng(0).uniform(-0.1, 0.1, 728)
     jobs = [Job(thin, w, "flat", 1, {}, 20), Job(np.array(DEFAULT_MORPHOLOGY), w, "flat", 1, {}, 20)]
-    ev = LocalEvaluator(1) if backend == "process" else BatchEvaluator(1)
-    bad, good = ev.map(jobs)
+    with make_evaluator(backend, 2) as ev:  # the batch backend: each job on its own worker process
+        bad, good = ev.map(jobs)
     assert bad.reason == INVALID_MODEL and bad.total_return == -np.inf and bad.steps == 0
     assert good.steps == 20 and np.isfinite(good.total_return)
     # the good episode is the same on both paths

@@ -1,0 +1,223 @@
+"""Batched simulation on worker processes: ``coevo train --backend batch``.
+
+``BatchPool`` has ``BatchEvaluator``'s interface (``map(jobs)`` gives one
+``EpisodeResult`` per job, in job order; ``close()``) and its results, bit for
+bit: each of ``processes`` worker processes holds a one-thread
+``BatchEvaluator`` (its own model cache), and ``map`` deals the jobs out to them
+round-robin (job k to worker k mod processes, so a generation's terrains mix in
+every worker), each worker runs its share as one ``map``, and the results are put
+back in job order. An episode depends only on its job, so neither the number of
+workers nor which worker ran a job changes a result.
+
+Why processes and not the batch's own threads: a ``Batch`` on several threads
+steps in lockstep (every running simulation one control step, then the Python
+bookkeeping while its threads wait), so an odd population leaves a thread idle on
+every step and the serial Python between steps idles all but one core; worker
+processes each step their share on one thread, free-running, and build their
+models in parallel too. Measured on the 2-core machine of the README's Speed
+section: 0.95-0.99 of the rate of raw ``mj_step`` in 2 processes at once, against
+0.84-0.87 for one batch on 2 threads (``benchmarks/throughput.py``).
+
+Workers are started with ``spawn`` on the first ``map`` (the caller may hold
+threads, which ``fork`` would copy mid-lock), ignore Ctrl-C (the caller decides
+when to stop) and exit when the caller's end of their pipe closes. A worker that
+dies (killed, out of memory) is replaced and its share run again on the new one;
+a share that kills two workers ends ``map`` with a ``RuntimeError``. An exception
+raised by the episode code (a bad job) is raised by ``map`` as it was raised.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import signal
+import traceback
+from typing import Any, Sequence
+
+from coevo.evaluation.pool import Job
+
+RETRIES = 1
+"""How many times a share whose worker died is run again on a fresh worker."""
+
+
+def _serve(conn: Any, cache_size: int) -> None:
+    """A worker's loop: ``("map", jobs)`` -> ``("ok", results)`` or ``("error", exc, text)``;
+    ``("clear",)`` drops its caches; ``None`` or a closed pipe ends it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    from coevo import physics
+    from coevo.evaluation.batch import BatchEvaluator
+
+    ev = BatchEvaluator(1, cache_size=cache_size)
+    while True:
+        try:
+            msg = conn.recv()
+        except (EOFError, OSError):  # the caller is gone
+            return
+        if msg is None:
+            return
+        try:
+            if msg[0] == "map":
+                reply: tuple = ("ok", ev.map(msg[1]))
+            elif msg[0] == "clear":
+                ev.close()
+                physics._geometry.cache_clear()
+                reply = ("ok", None)
+            else:
+                raise ValueError(f"unknown command {msg[0]!r}")
+        except Exception as exc:  # the episode code's own error: the caller raises it
+            reply = ("error", exc, traceback.format_exc())
+        try:
+            conn.send(reply)
+        except OSError:  # the caller is gone (killed mid-map)
+            return
+        except Exception as exc:  # an exception that does not pickle: its text
+            conn.send(("error", RuntimeError(f"{type(exc).__name__}: {exc}"), reply[-1]))
+
+
+class _Worker:
+    def __init__(self, ctx: Any, cache_size: int) -> None:
+        self.conn, child = ctx.Pipe()
+        self.proc = ctx.Process(target=_serve, args=(child, cache_size), daemon=True, name="coevo-batch-worker")
+        self.proc.start()
+        child.close()  # only the worker holds that end: its death is an EOF here
+
+    def send(self, msg: Any) -> bool:
+        try:
+            self.conn.send(msg)
+            return True
+        except (BrokenPipeError, ConnectionResetError, OSError):
+            return False
+
+    def recv(self) -> tuple | None:
+        """The reply, or None if the worker died."""
+        try:
+            return self.conn.recv()
+        except (EOFError, ConnectionResetError, OSError):
+            self.proc.join(timeout=5)
+            return None
+
+    def stop(self, timeout: float = 5.0) -> None:
+        self.send(None)
+        self.conn.close()
+        self.proc.join(timeout)
+        if self.proc.is_alive():
+            self.proc.terminate()
+            self.proc.join()
+
+
+class BatchPool:
+    """Episodes on ``processes`` worker processes, each a one-thread ``BatchEvaluator``
+    (module docstring); 1: one ``BatchEvaluator`` in this process, no workers.
+
+    Args:
+        processes: worker processes; 0 for one per CPU of this process.
+        cache_size: compiled models each worker keeps between ``map`` calls.
+    """
+
+    def __init__(self, processes: int = 0, *, cache_size: int = 32) -> None:
+        if processes < 0:
+            raise ValueError(f"processes must be >= 0 (got {processes})")
+        from coevo.evaluation.batch import BatchEvaluator, default_threads
+
+        self.processes = int(processes) or default_threads()
+        self.cache_size = int(cache_size)
+        self._local = BatchEvaluator(1, cache_size=cache_size) if self.processes == 1 else None
+        self._workers: list[_Worker] = []
+        self._ctx = mp.get_context("spawn")
+
+    @property
+    def threads(self) -> int:
+        """Simulation threads in all (one per worker)."""
+        return self.processes
+
+    def pids(self) -> list[int]:
+        """The worker processes' ids (started ones)."""
+        return [w.proc.pid for w in self._workers]
+
+    def map(self, jobs: Sequence[Job]) -> list:
+        """One ``EpisodeResult`` per job, in job order."""
+        if self._local is not None:
+            return self._local.map(jobs)
+        jobs = list(jobs)
+        if not jobs:
+            return []
+        k = min(self.processes, len(jobs))
+        self._start(k)
+        shares = [jobs[w::k] for w in range(k)]
+        replies = self._run([("map", share) for share in shares])
+        results: list = [None] * len(jobs)
+        for w, reply in enumerate(replies):
+            results[w::k] = reply
+        return results
+
+    def clear(self) -> None:
+        """Drop every worker's cached models and spawn geometry (as fresh workers start)."""
+        if self._local is not None:
+            from coevo import physics
+
+            self._local.close()
+            physics._geometry.cache_clear()
+        elif self._workers:
+            self._run([("clear",)] * len(self._workers))
+
+    def close(self) -> None:
+        """Stop the workers (the pool stays usable: the next ``map`` starts new ones)."""
+        workers, self._workers = self._workers, []
+        for w in workers:
+            w.send(None)
+        for w in workers:
+            w.stop()
+        if self._local is not None:
+            self._local.close()
+
+    def __enter__(self) -> "BatchPool":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    def __del__(self) -> None:  # pragma: no cover - best effort at interpreter exit
+        try:
+            self.close()
+        except Exception:
+            pass
+
+    # ------------------------------------------------------------------ workers
+
+    def _start(self, k: int) -> None:
+        os.environ.setdefault("OMP_NUM_THREADS", "1")  # inherited: one BLAS thread per worker
+        while len(self._workers) < k:
+            self._workers.append(_Worker(self._ctx, self.cache_size))
+
+    def _run(self, messages: list[tuple]) -> list:
+        """Send ``messages[w]`` to worker w, gather the replies; replace dead workers
+        and run their message again (``RETRIES``); raise the first episode error."""
+        attempts = [0] * len(messages)
+        pending = list(range(len(messages)))
+        replies: list = [None] * len(messages)
+        while pending:
+            for w in pending:
+                self._workers[w].send(messages[w])
+            died = []
+            for w in pending:
+                reply = self._workers[w].recv()
+                if reply is None:
+                    died.append(w)
+                else:
+                    replies[w] = reply
+            for w in died:
+                code = self._workers[w].proc.exitcode
+                attempts[w] += 1
+                self._workers[w].stop(timeout=1)
+                self._workers[w] = _Worker(self._ctx, self.cache_size)
+                if attempts[w] > RETRIES:
+                    raise RuntimeError(
+                        f"an evaluation worker died {attempts[w]} times on the same jobs (last exit code {code})"
+                    )
+            pending = died
+        for reply in replies:
+            if reply[0] == "error":
+                exc = reply[1]
+                exc.add_note(f"in an evaluation worker:\n{reply[2]}")
+                raise exc
+        return [reply[1] for reply in replies]
