@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from coevo.archive import Archive, ArchiveEntry, Partition, atomic_write_bytes, npz_bytes, save_archive
 from coevo.config import RunConfig, dump_config
@@ -223,7 +224,16 @@ class Trainer:
         return returns, len(jobs), steps
 
     def step(self) -> dict[str, Any]:
-        """Run one generation; return its metrics record."""
+        """Run one generation; return its metrics record.
+
+        The optimizer's linear algebra runs on one BLAS thread: OpenBLAS's results
+        differ in the last bits with its thread count (measured: xNES's update on 2
+        threads against 1 changed every generation's fitness after the first), which
+        would make a run depend on the machine's cores or on ``OMP_NUM_THREADS``."""
+        with threadpool_limits(limits=1, user_api="blas"):
+            return self._step()
+
+    def _step(self) -> dict[str, Any]:
         t0 = time.perf_counter()
         st, cfg = self.state, self.config
         idx = self.schedule(

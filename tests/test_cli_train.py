@@ -109,6 +109,22 @@ def test_workers_do_not_change_results(tiny_run: Path, tmp_path: Path):
     assert_same_archive(tiny_run, tmp_path / "w2")
 
 
+def test_blas_threads_do_not_change_results(tmp_path: Path):
+    """OpenBLAS's bits depend on its thread count; the trainer pins the optimizer's to one,
+    so a machine's cores (or OMP_NUM_THREADS) do not change a run (they did before)."""
+    cfg = write_tiny(tmp_path, seed=5)
+    runs = []
+    for threads in ("1", "2"):
+        run = tmp_path / f"blas{threads}"
+        env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+        coevo("train", "--config", str(cfg), "--out", str(run), "--backend", "process", "--workers", "1", "-q",
+              env={**env, "OMP_NUM_THREADS": threads})
+        runs.append(run)
+    assert len(metrics(runs[0])) == 4
+    assert strip_times(metrics(runs[0])) == strip_times(metrics(runs[1]))
+    assert_same_archive(*runs)
+
+
 def test_sigkill_then_resume_equals_uninterrupted(tmp_path: Path):
     gens = 10
     cfg = write_tiny(tmp_path, generations=gens)

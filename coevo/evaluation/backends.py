@@ -41,28 +41,37 @@ BATCH_NEEDS = ("numba", "llvmlite")
 """What the batch backend imports beyond coevo's other dependencies (its compiled bookkeeping)."""
 
 
+def _unavailable(exc: ModuleNotFoundError) -> BackendUnavailable:
+    """What to say when the batch path cannot be imported (re-raises anything else)."""
+    if exc.name in BATCH_NEEDS:  # coevo installed before numba became a dependency
+        return BackendUnavailable(
+            f"the batch backend needs {exc.name} (a dependency of coevo): reinstall coevo "
+            f"(pip install -e .) or pip install {exc.name}; --backend process runs without it"
+        )
+    if exc.name != "coevo.evaluation.batch":
+        raise exc
+    return BackendUnavailable("the batch backend is not available in this version of coevo (no coevo.evaluation.batch)")
+
+
 def _import_batch() -> Any:
     """``coevo.evaluation.batch``, or ``BackendUnavailable`` saying what is missing."""
     try:
         from coevo.evaluation import batch
     except ModuleNotFoundError as exc:
-        if exc.name in BATCH_NEEDS:  # coevo installed before numba became a dependency
-            raise BackendUnavailable(
-                f"the batch backend needs {exc.name} (a dependency of coevo): reinstall coevo "
-                f"(pip install -e .) or pip install {exc.name}; --backend process runs without it"
-            ) from None
-        if exc.name != "coevo.evaluation.batch":
-            raise
-        raise BackendUnavailable("the batch backend is not available in this version of coevo (no coevo.evaluation.batch)") from None
+        raise _unavailable(exc) from None
     return batch
 
 
 @BACKENDS("batch", "Batched simulation with mujoco.batch on worker processes (workers: processes, 0 = one per core).")
 def _batch(workers: int, address: str | None) -> Any:
-    _import_batch()
     from coevo.evaluation.batch_pool import BatchPool
 
-    return BatchPool(_cores(workers))
+    pool = BatchPool(_cores(workers))
+    try:  # the workers import the batch path (numba and all); this process need not
+        pool.start()
+    except ModuleNotFoundError as exc:
+        raise _unavailable(exc) from None
+    return pool
 
 
 @BACKENDS("batch-threads", "One mujoco.batch on threads of this process (workers: threads, 0 = one per core).")

@@ -60,7 +60,6 @@ reset raises in MuJoCo; and invalid jobs (bad settings, ``max_steps < 1``, not
 from __future__ import annotations
 
 import ctypes
-import os
 from collections import OrderedDict
 from dataclasses import dataclass
 from functools import lru_cache
@@ -74,7 +73,7 @@ from mujoco import batch as mjbatch
 from coevo import controller, physics
 from coevo import morphology as morph
 from coevo.evaluation import kernel
-from coevo.evaluation.pool import Job, invalid_model_result, run_job
+from coevo.evaluation.pool import Job, default_threads, invalid_model_result, run_job
 from coevo.evaluation.rollout import EpisodeResult
 
 DEFAULT_MAX_BATCH = 512
@@ -82,14 +81,6 @@ DEFAULT_MAX_BATCH = 512
 
 _TERM_KEYS = physics.REWARD_TERMS
 assert _TERM_KEYS == ("reward_forward", "reward_ctrl", "reward_contact", "reward_survive")  # _Episodes.terms rows
-
-
-def default_threads() -> int:
-    """The CPUs this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
 
 
 @dataclass(frozen=True, eq=False)

@@ -34,20 +34,27 @@ import signal
 import traceback
 from typing import Any, Sequence
 
-from coevo.evaluation.pool import Job
+from coevo.evaluation.pool import Job, default_threads
 
 RETRIES = 1
 """How many times a share whose worker died is run again on a fresh worker."""
 
 
 def _serve(conn: Any, cache_size: int) -> None:
-    """A worker's loop: ``("map", jobs)`` -> ``("ok", results)`` or ``("error", exc, text)``;
+    """A worker's loop: first ``("ok", None)`` once it has imported the batch path
+    (or ``("error", exc, text)`` if it cannot, e.g. numba missing); then
+    ``("map", jobs)`` -> ``("ok", results)`` or ``("error", exc, text)``;
     ``("clear",)`` drops its caches; ``None`` or a closed pipe ends it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    from coevo import physics
-    from coevo.evaluation.batch import BatchEvaluator
+    try:
+        from coevo import physics
+        from coevo.evaluation.batch import BatchEvaluator
 
-    ev = BatchEvaluator(1, cache_size=cache_size)
+        ev = BatchEvaluator(1, cache_size=cache_size)
+    except Exception as exc:
+        conn.send(("error", exc, traceback.format_exc()))
+        return
+    conn.send(("ok", None))
     while True:
         try:
             msg = conn.recv()
@@ -78,7 +85,13 @@ class _Worker:
     def __init__(self, ctx: Any, cache_size: int) -> None:
         self.conn, child = ctx.Pipe()
         self.proc = ctx.Process(target=_serve, args=(child, cache_size), daemon=True, name="coevo-batch-worker")
-        self.proc.start()
+        before = os.environ.get("OMP_NUM_THREADS")
+        os.environ.setdefault("OMP_NUM_THREADS", "1")  # the worker's (spawn copies the environment): one BLAS thread
+        try:
+            self.proc.start()
+        finally:  # this process's own environment is left as it was
+            if before is None:
+                del os.environ["OMP_NUM_THREADS"]
         child.close()  # only the worker holds that end: its death is an EOF here
 
     def send(self, msg: Any) -> bool:
@@ -87,6 +100,13 @@ class _Worker:
             return True
         except (BrokenPipeError, ConnectionResetError, OSError):
             return False
+
+    def ready(self) -> None:
+        """Wait for the worker's first message: it has imported the batch path."""
+        reply = self.recv()
+        if reply is None:
+            raise RuntimeError(f"an evaluation worker died while starting (exit code {self.proc.exitcode})")
+        _raise_error(reply)
 
     def recv(self) -> tuple | None:
         """The reply, or None if the worker died."""
@@ -117,11 +137,13 @@ class BatchPool:
     def __init__(self, processes: int = 0, *, cache_size: int = 32) -> None:
         if processes < 0:
             raise ValueError(f"processes must be >= 0 (got {processes})")
-        from coevo.evaluation.batch import BatchEvaluator, default_threads
-
         self.processes = int(processes) or default_threads()
         self.cache_size = int(cache_size)
-        self._local = BatchEvaluator(1, cache_size=cache_size) if self.processes == 1 else None
+        self._local = None
+        if self.processes == 1:
+            from coevo.evaluation.batch import BatchEvaluator
+
+            self._local = BatchEvaluator(1, cache_size=cache_size)
         self._workers: list[_Worker] = []
         self._ctx = mp.get_context("spawn")
 
@@ -142,7 +164,7 @@ class BatchPool:
         if not jobs:
             return []
         k = min(self.processes, len(jobs))
-        self._start(k)
+        self.start(k)
         shares = [jobs[w::k] for w in range(k)]
         replies = self._run([("map", share) for share in shares])
         results: list = [None] * len(jobs)
@@ -184,10 +206,21 @@ class BatchPool:
 
     # ------------------------------------------------------------------ workers
 
-    def _start(self, k: int) -> None:
-        os.environ.setdefault("OMP_NUM_THREADS", "1")  # inherited: one BLAS thread per worker
-        while len(self._workers) < k:
-            self._workers.append(_Worker(self._ctx, self.cache_size))
+    def start(self, k: int | None = None) -> None:
+        """Start ``k`` workers (default: all) and wait until they have imported the batch
+        path; raises what a worker raised doing so (``ModuleNotFoundError`` for a
+        missing numba). ``map`` starts the workers it needs itself."""
+        if self._local is not None:
+            return
+        k = self.processes if k is None else k
+        new = [_Worker(self._ctx, self.cache_size) for _ in range(k - len(self._workers))]
+        self._workers.extend(new)
+        try:
+            for w in new:  # started together, waited for in turn
+                w.ready()
+        except BaseException:
+            self.close()
+            raise
 
     def _run(self, messages: list[tuple]) -> list:
         """Send ``messages[w]`` to worker w, gather the replies; replace dead workers
@@ -210,14 +243,20 @@ class BatchPool:
                 attempts[w] += 1
                 self._workers[w].stop(timeout=1)
                 self._workers[w] = _Worker(self._ctx, self.cache_size)
+                self._workers[w].ready()
                 if attempts[w] > RETRIES:
                     raise RuntimeError(
                         f"an evaluation worker died {attempts[w]} times on the same jobs (last exit code {code})"
                     )
             pending = died
         for reply in replies:
-            if reply[0] == "error":
-                exc = reply[1]
-                exc.add_note(f"in an evaluation worker:\n{reply[2]}")
-                raise exc
+            _raise_error(reply)
         return [reply[1] for reply in replies]
+
+
+def _raise_error(reply: tuple) -> None:
+    """Raise the exception of an ``("error", exc, text)`` reply, with the worker's traceback as a note."""
+    if reply[0] == "error":
+        exc = reply[1]
+        exc.add_note(f"in an evaluation worker:\n{reply[2]}")
+        raise exc

@@ -63,6 +63,14 @@ def run_job(job: Job):
         return invalid_model_result()
 
 
+def default_threads() -> int:
+    """The CPUs this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
 def _init_worker() -> None:
     # one thread of BLAS per worker: the parallelism is across processes
     os.environ.setdefault("OMP_NUM_THREADS", "1")
