@@ -66,8 +66,8 @@ def _import_batch() -> Any:
 def _batch(workers: int, address: str | None) -> Any:
     from coevo.evaluation.batch_pool import BatchPool
 
-    pool = BatchPool(_cores(workers))
-    try:  # the workers import the batch path (numba and all); this process need not
+    try:  # the workers import the batch path (numba and all); with 1 process, this one does
+        pool = BatchPool(_cores(workers))
         pool.start()
     except ModuleNotFoundError as exc:
         raise _unavailable(exc) from None

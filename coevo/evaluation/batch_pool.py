@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import pickle
 import signal
 import traceback
 from typing import Any, Sequence
@@ -38,6 +39,14 @@ from coevo.evaluation.pool import Job, default_threads
 
 RETRIES = 1
 """How many times a share whose worker died is run again on a fresh worker."""
+
+
+def _try_send(conn: Any, msg: Any) -> bool:
+    try:
+        conn.send(msg)
+        return True
+    except OSError:  # the caller is gone, or gave up on this worker
+        return False
 
 
 def _serve(conn: Any, cache_size: int) -> None:
@@ -52,9 +61,10 @@ def _serve(conn: Any, cache_size: int) -> None:
 
         ev = BatchEvaluator(1, cache_size=cache_size)
     except Exception as exc:
-        conn.send(("error", exc, traceback.format_exc()))
+        _try_send(conn, ("error", exc, traceback.format_exc()))
         return
-    conn.send(("ok", None))
+    if not _try_send(conn, ("ok", None)):
+        return
     while True:
         try:
             msg = conn.recv()
@@ -72,13 +82,19 @@ def _serve(conn: Any, cache_size: int) -> None:
             else:
                 raise ValueError(f"unknown command {msg[0]!r}")
         except Exception as exc:  # the episode code's own error: the caller raises it
-            reply = ("error", exc, traceback.format_exc())
+            text = traceback.format_exc()
+            try:  # the caller must be able to unpickle it too
+                pickle.loads(pickle.dumps(exc))
+            except Exception:
+                exc = RuntimeError(f"{type(exc).__name__}: {exc}")
+            reply = ("error", exc, text)
         try:
             conn.send(reply)
         except OSError:  # the caller is gone (killed mid-map)
             return
-        except Exception as exc:  # an exception that does not pickle: its text
-            conn.send(("error", RuntimeError(f"{type(exc).__name__}: {exc}"), reply[-1]))
+        except Exception as exc:  # a reply that does not pickle: its text
+            if not _try_send(conn, ("error", RuntimeError(f"{type(exc).__name__}: {exc}"), str(reply[-1]))):
+                return
 
 
 class _Worker:
@@ -89,10 +105,13 @@ class _Worker:
         os.environ.setdefault("OMP_NUM_THREADS", "1")  # the worker's (spawn copies the environment): one BLAS thread
         try:
             self.proc.start()
+        except BaseException:
+            self.conn.close()
+            raise
         finally:  # this process's own environment is left as it was
             if before is None:
                 del os.environ["OMP_NUM_THREADS"]
-        child.close()  # only the worker holds that end: its death is an EOF here
+            child.close()  # only the worker holds that end: its death is an EOF here
 
     def send(self, msg: Any) -> bool:
         try:
@@ -213,18 +232,43 @@ class BatchPool:
         if self._local is not None:
             return
         k = self.processes if k is None else k
-        new = [_Worker(self._ctx, self.cache_size) for _ in range(k - len(self._workers))]
-        self._workers.extend(new)
         try:
+            new = []
+            while len(self._workers) < k:
+                new.append(_Worker(self._ctx, self.cache_size))
+                self._workers.append(new[-1])
             for w in new:  # started together, waited for in turn
                 w.ready()
         except BaseException:
-            self.close()
+            self._discard()
             raise
 
     def _run(self, messages: list[tuple]) -> list:
+        """Send ``messages[w]`` to worker w and gather the replies; raise the first
+        episode error (after every reply is in, so the pool stays usable). Anything
+        else that interrupts the gathering (Ctrl-C, a worker that died twice) leaves
+        replies on their way: those workers are discarded, the next map starts new ones."""
+        try:
+            replies = self._gather(messages)
+        except BaseException:
+            self._discard()
+            raise
+        for reply in replies:
+            _raise_error(reply)
+        return [reply[1] for reply in replies]
+
+    def _discard(self) -> None:
+        """Stop the workers at once, whatever they are doing."""
+        workers, self._workers = self._workers, []
+        for w in workers:
+            w.conn.close()
+            w.proc.terminate()
+        for w in workers:
+            w.proc.join(timeout=5)
+
+    def _gather(self, messages: list[tuple]) -> list:
         """Send ``messages[w]`` to worker w, gather the replies; replace dead workers
-        and run their message again (``RETRIES``); raise the first episode error."""
+        and run their message again (``RETRIES``)."""
         attempts = [0] * len(messages)
         pending = list(range(len(messages)))
         replies: list = [None] * len(messages)
@@ -241,17 +285,15 @@ class BatchPool:
             for w in died:
                 code = self._workers[w].proc.exitcode
                 attempts[w] += 1
-                self._workers[w].stop(timeout=1)
-                self._workers[w] = _Worker(self._ctx, self.cache_size)
-                self._workers[w].ready()
                 if attempts[w] > RETRIES:
                     raise RuntimeError(
                         f"an evaluation worker died {attempts[w]} times on the same jobs (last exit code {code})"
                     )
+                self._workers[w].stop(timeout=1)
+                self._workers[w] = _Worker(self._ctx, self.cache_size)
+                self._workers[w].ready()
             pending = died
-        for reply in replies:
-            _raise_error(reply)
-        return [reply[1] for reply in replies]
+        return replies
 
 
 def _raise_error(reply: tuple) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import sys
 from pathlib import Path
 
 import mujoco
@@ -269,6 +270,42 @@ def test_a_killed_pool_worker_is_replaced_and_its_share_run_again(jobs, referenc
             pool.map(jobs)
         kill_at = set()
         assert pool.map(jobs[:4]) == references[:4]  # and the pool still works
+
+
+def test_an_interrupted_map_leaves_no_stale_replies(jobs, references, monkeypatch):
+    """Ctrl-C while the workers simulate: the next map gets its own results, not the interrupted one's."""
+    from coevo.evaluation import batch_pool
+
+    recv = batch_pool._Worker.recv
+    interrupt = [True]
+
+    def interrupted_recv(worker):
+        if interrupt[0]:
+            interrupt[0] = False
+            raise KeyboardInterrupt
+        return recv(worker)
+
+    with batch_pool.BatchPool(2) as pool:
+        assert pool.map(jobs[:4]) == references[:4]
+        monkeypatch.setattr(batch_pool._Worker, "recv", interrupted_recv)
+        with pytest.raises(KeyboardInterrupt):
+            pool.map(jobs[4:8])
+        assert pool.map(jobs[8:12]) == references[8:12]
+        assert pool.map(jobs[:3]) == references[:3]
+
+
+def test_one_process_without_numba_is_one_line_too(monkeypatch):
+    from coevo.evaluation.backends import BackendUnavailable, make_evaluator
+
+    for name in [m for m in sys.modules if m == "numba" or m.startswith(("numba.", "coevo.evaluation.batch", "coevo.evaluation.kernel"))]:
+        monkeypatch.delitem(sys.modules, name)
+    import coevo.evaluation
+
+    for attr in ("batch", "batch_pool", "kernel"):  # `from coevo.evaluation import batch` would find these
+        monkeypatch.delattr(coevo.evaluation, attr, raising=False)
+    monkeypatch.setitem(sys.modules, "numba", None)  # import numba fails in this process
+    with pytest.raises(BackendUnavailable, match="the batch backend needs numba"):
+        make_evaluator("batch", 1)  # one process: the batch path runs here, no workers
 
 
 def test_the_pool_raises_the_episode_codes_own_errors():
