@@ -124,7 +124,9 @@ class _Worker:
         """Wait for the worker's first message: it has imported the batch path."""
         reply = self.recv()
         if reply is None:
-            raise RuntimeError(f"an evaluation worker died while starting (exit code {self.proc.exitcode})")
+            hint = ("; a script that evaluates on worker processes must guard its top level with "
+                    "if __name__ == '__main__': (spawned workers import it)") if self.proc.exitcode == 1 else ""
+            raise RuntimeError(f"an evaluation worker died while starting (exit code {self.proc.exitcode}){hint}")
         _raise_error(reply)
 
     def recv(self) -> tuple | None:

@@ -360,3 +360,19 @@ def test_pool_workers_end_with_a_killed_caller(tmp_path):
             break
         time.sleep(0.1)
     assert not alive
+
+
+def test_a_script_without_a_main_guard_is_told(tmp_path):
+    import subprocess
+
+    script = tmp_path / "unguarded.py"
+    script.write_text(
+        "import numpy as np\n"
+        "from coevo.evaluation.batch_pool import BatchPool\n"
+        "from coevo.evaluation.pool import Job\n"
+        "from coevo.morphology import DEFAULT_MORPHOLOGY\n"
+        "BatchPool(2).map([Job(np.array(DEFAULT_MORPHOLOGY), np.zeros(728), 'flat', k, {}, 5) for k in range(2)])\n"
+    )
+    p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert p.returncode != 0
+    assert "died while starting" in p.stderr and "if __name__ == '__main__':" in p.stderr
