@@ -49,6 +49,14 @@ def _try_send(conn: Any, msg: Any) -> bool:
         return False
 
 
+def _clear(ev: Any) -> None:
+    """Drop a ``BatchEvaluator``'s cached models and this process's spawn geometry."""
+    from coevo import physics
+
+    ev.close()
+    physics._geometry.cache_clear()
+
+
 def _serve(conn: Any, cache_size: int) -> None:
     """A worker's loop: first ``("ok", None)`` once it has imported the batch path
     (or ``("error", exc, text)`` if it cannot, e.g. numba missing); then
@@ -56,7 +64,6 @@ def _serve(conn: Any, cache_size: int) -> None:
     ``("clear",)`` drops its caches; ``None`` or a closed pipe ends it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        from coevo import physics
         from coevo.evaluation.batch import BatchEvaluator
 
         ev = BatchEvaluator(1, cache_size=cache_size)
@@ -76,8 +83,7 @@ def _serve(conn: Any, cache_size: int) -> None:
             if msg[0] == "map":
                 reply: tuple = ("ok", ev.map(msg[1]))
             elif msg[0] == "clear":
-                ev.close()
-                physics._geometry.cache_clear()
+                _clear(ev)
                 reply = ("ok", None)
             else:
                 raise ValueError(f"unknown command {msg[0]!r}")
@@ -114,11 +120,7 @@ class _Worker:
             child.close()  # only the worker holds that end: its death is an EOF here
 
     def send(self, msg: Any) -> bool:
-        try:
-            self.conn.send(msg)
-            return True
-        except (BrokenPipeError, ConnectionResetError, OSError):
-            return False
+        return _try_send(self.conn, msg)
 
     def ready(self) -> None:
         """Wait for the worker's first message: it has imported the batch path."""
@@ -138,8 +140,10 @@ class _Worker:
             return None
 
     def stop(self, timeout: float = 5.0) -> None:
-        self.send(None)
-        self.conn.close()
+        """Ask the worker to end (if it was not asked already), then wait; terminate it after ``timeout``."""
+        if not self.conn.closed:
+            self.send(None)
+            self.conn.close()
         self.proc.join(timeout)
         if self.proc.is_alive():
             self.proc.terminate()
@@ -196,18 +200,16 @@ class BatchPool:
     def clear(self) -> None:
         """Drop every worker's cached models and spawn geometry (as fresh workers start)."""
         if self._local is not None:
-            from coevo import physics
-
-            self._local.close()
-            physics._geometry.cache_clear()
+            _clear(self._local)
         elif self._workers:
             self._run([("clear",)] * len(self._workers))
 
     def close(self) -> None:
         """Stop the workers (the pool stays usable: the next ``map`` starts new ones)."""
         workers, self._workers = self._workers, []
-        for w in workers:
+        for w in workers:  # all asked first, so that they end together
             w.send(None)
+            w.conn.close()
         for w in workers:
             w.stop()
         if self._local is not None:
