@@ -19,7 +19,9 @@ within one repetition, with their range: a virtual machine's speed drifts by
 - **batched**: for one generation (a population of random bodies and brains on
   one terrain), MuJoCo steps per second (``sum(steps) * frame_skip`` over the
   wall time, policy included), on the ``batch`` backend (``BatchPool``: ``cores``
-  worker processes, each a one-thread batch of its share) and on ``batch-threads``
+  worker processes, each a one-thread batch of its share, a worker out of work
+  taking running episodes from a busy one; *no stealing*: each runs its share
+  alone, ``BatchPool(steal=False)``, warm) and on ``batch-threads``
   (``BatchEvaluator(cores)``: one batch on ``cores`` threads, in lockstep);
   *cold*: a fresh evaluator, which builds every model inside ``map`` (a
   trainer's generation: new bodies, so ``physics.build``'s spawn-geometry cache is
@@ -35,7 +37,7 @@ physics; the second block runs the study's terminations (stall 300, flip -0.75),
 where episodes end at different steps; the third is a trainer's generation, the
 population on two environments (flat, rough) in one ``map``, study terminations.
 Each block ends with the bounds its episode lengths set: ``shares_bound`` for the
-workers' shares (the largest share's steps against the mean share's) and
+workers' shares without stealing (the largest share's steps against the mean share's) and
 ``lockstep_bound`` for one batch on threads (the steps where an odd or small number
 of episodes still runs leave a thread idle). Then the scaling with workers (1, then
 processes and threads) and population (8, 23, 49: a validation, 96), warm,
@@ -264,14 +266,15 @@ def median_rates(jobs: list[Job], cores: int, reps: int, lengths: list[int] | No
     taken within one repetition (its rows run one after the other), and the table
     gives the median of those paired ratios and their range."""
     raw = RawReplay(jobs, lengths)
-    rows = ("cold", "warm", "pool_cold", "pool_warm", *(f"pool{p}_warm" for p in also))
+    rows = ("cold", "warm", "pool_cold", "pool_warm", "alone_warm", *(f"pool{p}_warm" for p in also))
     rates: dict[str, list[float]] = {k: [] for k in ("raw", *rows, "joblib", "concurrent")}
     extra = {p: BatchPool(p, cache_size=2 * len(jobs)) for p in also}  # more processes than cores
     with ConcurrentRaw(jobs, cores, reps, lengths) as together, \
             BatchEvaluator(cores, cache_size=2 * len(jobs)) as warm_ev, \
-            BatchPool(cores, cache_size=2 * len(jobs)) as pool:
+            BatchPool(cores, cache_size=2 * len(jobs)) as pool, \
+            BatchPool(cores, cache_size=2 * len(jobs), steal=False) as alone:
         _, first = batched_rate(jobs, cores, warm_ev)
-        for ev in (pool, *extra.values()):
+        for ev in (pool, alone, *extra.values()):
             assert batched_rate(jobs, cores, ev)[1] == first  # starts the workers, fills their caches
         for _ in range(reps):
             rates["raw"].append(raw.rate())
@@ -281,6 +284,9 @@ def median_rates(jobs: list[Job], cores: int, reps: int, lengths: list[int] | No
             w, again = batched_rate(jobs, cores, pool)
             assert again == first
             rates["pool_warm"].append(w)
+            w, again = batched_rate(jobs, cores, alone)
+            assert again == first
+            rates["alone_warm"].append(w)
             rates["cold"].append(batched_rate(jobs, cores)[0])
             w, again = batched_rate(jobs, cores, warm_ev)
             assert again == first
@@ -289,6 +295,7 @@ def median_rates(jobs: list[Job], cores: int, reps: int, lengths: list[int] | No
             if g is not None:
                 rates["joblib"].append(g)
             rates["concurrent"].append(together.rate())
+        moved_per_map = pool.moved / (1 + 2 * reps)  # its maps: the first, then a cold and a warm per repetition
     for ev in extra.values():
         ev.close()
     arr = {k: np.array(v) for k, v in rates.items() if v}
@@ -303,6 +310,7 @@ def median_rates(jobs: list[Job], cores: int, reps: int, lengths: list[int] | No
     out["bound"] = lockstep_bound([r.steps for r in first], cores)
     out["shares_bound"] = shares_bound([r.steps for r in first], cores)
     out["mean_steps"] = float(np.mean([r.steps for r in first]))
+    out["moved_per_map"] = moved_per_map
     return out
 
 
@@ -381,6 +389,7 @@ def throughput_tables(args, cores: int) -> None:
                   f"| {_ratio(q['joblib/limit'])} | | 1.00 |")
         for kind, path in (("pool_cold", f"batch: {cores} processes, cold (builds the models)"),
                            ("pool_warm", f"batch: {cores} processes, warm (cached models)"),
+                           ("alone_warm", f"batch: {cores} processes, no stealing, warm"),
                            ("cold", f"batch-threads: {cores} threads, cold"),
                            ("warm", f"batch-threads: {cores} threads, warm"),
                            *((f"pool{p}_warm", f"batch --workers {p}: {p} processes on {cores} cores, warm")
@@ -388,8 +397,9 @@ def throughput_tables(args, cores: int) -> None:
             print(f"| {label} | {path} | {rr[kind]:,.0f} "
                   f"| {_ratio(q[f'{kind}/limit'])} | {_ratio(q[f'{kind}/concurrent'])} "
                   f"| {_ratio(q.get(f'{kind}/joblib'))} |")
-        print(f"| {label} | bound of these episode lengths: {cores} worker shares / lockstep on {cores} threads | "
+        print(f"| {label} | bound of these episode lengths: {cores} worker shares without stealing / lockstep on {cores} threads | "
               f"| {rr['shares_bound']:.2f} / {rr['bound']:.2f} | | |")
+        print(f"| {label} | episodes the batch's workers handed over, per map | {rr['moved_per_map']:.1f} | | | |")
     print()
 
 

@@ -49,6 +49,13 @@ Why the results are the environment's, bit for bit:
   episodes with ``"non_finite"``, their return and terms as before the step,
   ``final_x`` the last finite one, as the environment does.
 
+Handing episodes over (``BatchPool``'s work stealing): with a ``Handoff``,
+``map`` is asked between control steps whether another evaluator ran out of
+work; it then stops every other running episode and gives away each one's
+``MjData`` state row (``Batch`` without persistent data steps from those rows
+alone) and its bookkeeping (``_Episodes.give_away``); ``resume`` on another
+evaluator, in another process, continues them, and the results are the same bits.
+
 Fallback to the reference path (``rollout``, in this process, one by one):
 jobs whose ``env_kwargs`` hold keywords that are not ``AntSettings`` fields or
 ``xml_file``, whose observation is not the controller's 27 values
@@ -63,7 +70,7 @@ import ctypes
 from collections import OrderedDict
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any, Sequence
+from typing import Any, Protocol, Sequence
 
 import mujoco
 import numpy as np
@@ -78,6 +85,24 @@ from coevo.evaluation.rollout import EpisodeResult
 
 DEFAULT_MAX_BATCH = 512
 """Most simulations in one ``Batch`` (a larger group is split)."""
+
+MIN_LEFT = 50
+"""Fewest control steps an episode may have left (at most: it may end sooner) to be
+given away: fewer cost less to finish here than a model build elsewhere (~5 ms)."""
+
+MOVED = "moved"
+"""``map``'s entry for a job whose episode was given to another evaluator."""
+
+
+class Handoff(Protocol):
+    """Lets a running ``map`` give episodes to another evaluator that ran out of
+    work (``BatchPool``'s workers). ``asked()`` is polled between control steps;
+    each time it returns True, ``give`` is called once, with ``(tag, state)`` per
+    episode given away (possibly none); ``BatchEvaluator.resume`` continues them."""
+
+    def asked(self) -> bool: ...
+
+    def give(self, episodes: list[tuple[Any, dict]]) -> None: ...
 
 _TERM_KEYS = physics.REWARD_TERMS
 assert _TERM_KEYS == ("reward_forward", "reward_ctrl", "reward_contact", "reward_survive")  # _Episodes.terms rows
@@ -160,8 +185,10 @@ class BatchEvaluator:
 
     # ------------------------------------------------------------------ public
 
-    def map(self, jobs: Sequence[Job]) -> list:
-        """One ``EpisodeResult`` per job, in job order."""
+    def map(self, jobs: Sequence[Job], handoff: Handoff | None = None) -> list:
+        """One ``EpisodeResult`` per job, in job order; with a ``handoff``,
+        ``MOVED`` for the jobs whose episodes it was given (tagged with their
+        index in ``jobs``)."""
         results: list = [None] * len(jobs)
         groups: dict[tuple, list[_Prepared]] = {}
         for k, job in enumerate(jobs):
@@ -187,6 +214,8 @@ class BatchEvaluator:
                         settings,
                         max_steps,
                         threads=self.threads,
+                        handoff=handoff,
+                        tags=[p.index for p, _ in pairs],
                     )
                     for (p, _), r in zip(pairs, out):
                         results[p.index] = r
@@ -197,6 +226,35 @@ class BatchEvaluator:
                 results[k] = run_job(j)  # rollout, with an uncompilable body costing its fitness
         _trim_heap()
         return results
+
+    def resume(self, moved: Sequence[tuple[Job, dict]], handoff: Handoff | None = None) -> list:
+        """Continue episodes another ``BatchEvaluator`` gave away: ``(job, state)``
+        pairs of one ``give`` (one batch's: the same settings, ``max_steps`` and
+        layout). One ``EpisodeResult`` per pair, the one the job's episode gets
+        where it started, bit for bit; ``MOVED`` for those given away again
+        (tagged with their index in ``moved``)."""
+        if not moved:
+            return []
+        prepared = [_prepare(k, job) for k, (job, _) in enumerate(moved)]
+        if any(p is None for p in prepared):
+            raise ValueError("resume: a moved episode whose job the batch path does not run")
+        ants = self._models(prepared)
+        groups = {(p.settings, p.xml_file, int(p.job.max_steps)) for p in prepared}
+        if any(a is None for a in ants) or len(groups) != 1 or len({_layout(a.model) for a in ants}) != 1:
+            raise ValueError("resume: moved episodes must come from one batch")
+        p0 = prepared[0]
+        out = run_batch(
+            ants,
+            np.stack([np.asarray(p.job.weights, dtype=np.float64).reshape(-1) for p in prepared]),
+            None,
+            p0.settings,
+            int(p0.job.max_steps),
+            threads=self.threads,
+            moved=[state for _, state in moved],
+            handoff=handoff,
+        )
+        _trim_heap()
+        return out
 
     def close(self) -> None:
         """Drop the cached models (the evaluator stays usable)."""
@@ -310,8 +368,8 @@ class _Episodes:
     arithmetic, operation for operation, with its constant terms (a contact cost
     of weight 0, a survive term that is not computed) precomputed."""
 
-    def __init__(self, b: mjbatch.Batch, ants: Sequence[Any], weights: np.ndarray, seeds: Sequence[int],
-                 settings: Any, max_steps: int) -> None:
+    def __init__(self, b: mjbatch.Batch, ants: Sequence[Any], weights: np.ndarray, settings: Any,
+                 max_steps: int) -> None:
         s = self.settings = settings
         n = self.n = len(ants)
         self.b = b
@@ -350,10 +408,25 @@ class _Episodes:
         self._scratch = mujoco.MjData(model0) if self.exact_contacts else None
         self.contact0 = self._contact_cost()  # the cost of zero forces (0 with weight 0)
 
-        # reset: Env.reset(seed) = seeding, mj_resetData, reset_model (spawn_state, set_state: mj_forward)
-        self.ok = np.ones(n, dtype=bool)
+        self.ok = np.ones(n, dtype=bool)  # False: MuJoCo refused the reset (the reference path runs it)
+        self.moved = np.zeros(n, dtype=bool)  # handed to another evaluator (give_away)
+        self.steps = np.zeros(n, dtype=np.int64)  # each episode's control steps (its own: see load)
+        self.total = np.zeros(n)
+        self.terms = np.zeros((len(_TERM_KEYS), n))  # rows in _TERM_KEYS order
+        self.code = np.zeros(n, dtype=np.int8)  # kernel.REASONS index: why each episode ended
+        self.error = np.zeros(n, dtype=bool)  # a SimulationError in the last step
+        self.no_healthy = np.ones(n, dtype=bool)  # healthy when it is not computed (unused then)
+        self.x_after = self.xpos[:, self.main, 0]  # a view: the main body's x after each step
+        self.ctrl_cost = np.zeros(n)
+        self.window = s.stall_window
+        self.x_hist = np.zeros((n, (self.window or 0) + 1))  # ring buffer of x, x_t at step t mod (W + 1)
+
+    def start(self, seeds: Sequence[int]) -> None:
+        """Reset every simulation as ``Env.reset(seed=seeds[i])`` does: seeding,
+        ``mj_resetData``, ``reset_model`` (``spawn_state``, ``set_state``: ``mj_forward``)."""
+        b, s = self.b, self.settings
         b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
-        for i, (a, seed) in enumerate(zip(ants, seeds)):
+        for i, (a, seed) in enumerate(zip(self.ants, seeds)):
             rng, _ = seeding.np_random(int(seed))
             self.qpos[i], self.qvel[i] = physics.spawn_state(
                 a.model.qpos0, np.zeros(a.model.nv), rng, s.reset_noise_scale
@@ -362,23 +435,47 @@ class _Episodes:
             b.forward()
         except mjbatch.SimulationError as e:
             self.ok[e.ids] = False
-
         self.active = self.ok.copy()
-        self.steps = np.zeros(n, dtype=np.int64)
-        self.total = np.zeros(n)
-        self.terms = np.zeros((len(_TERM_KEYS), n))  # rows in _TERM_KEYS order
         self.final_x = self.qpos[:, 0].copy()
-        self.code = np.zeros(n, dtype=np.int8)  # kernel.REASONS index: why each episode ended
-        self.error = np.zeros(n, dtype=bool)  # a SimulationError in the last step
-        self.no_healthy = np.ones(n, dtype=bool)  # healthy when it is not computed (unused then)
-        self.x_after = self.xpos[:, self.main, 0]  # a view: the main body's x after each step
         self.x_before = self.x_after.copy()
         self.obs = physics.observation(self.qpos, self.qvel, None, s)
-        self.ctrl_cost = np.zeros(n)
-        self.k = 0  # control steps made by every running simulation
-        self.window = s.stall_window
-        self.x_hist = np.zeros((n, (self.window or 0) + 1))  # ring buffer of x, x_t at t mod (W + 1)
         self.x_hist[:, 0] = self.final_x
+
+    def load(self, moved: Sequence[dict]) -> None:
+        """Continue episodes another batch gave away (``give_away``), simulation i
+        from ``moved[i]``: a ``Batch`` without persistent data steps from its state
+        rows alone (the integration state, warm start included), so the episode goes
+        on bit for bit as it would have where it was."""
+        self.b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
+        n = self.n
+        self.active = np.ones(n, dtype=bool)
+        self.final_x, self.x_before = np.empty(n), np.empty(n)
+        self.obs = np.empty((n, controller.N_OBS))
+        for i, st in enumerate(moved):
+            self.b.state[i], self.b.warning[i] = st["state"], st["warning"]
+            self.steps[i], self.total[i], self.terms[:, i] = st["steps"], st["total"], st["terms"]
+            self.final_x[i], self.x_before[i] = st["final_x"], st["x_before"]
+            self.x_hist[i], self.obs[i] = st["x_hist"], st["obs"]
+
+    def give_away(self) -> list[tuple[int, dict]]:
+        """Stop every other running episode with at least ``MIN_LEFT`` control steps
+        possibly left (none of one running alone, or of a persistent batch, whose
+        data the state rows do not hold), and return ``(row, state)`` for each, the
+        ``state`` that ``load`` continues from. Called between control steps."""
+        running = np.flatnonzero(self.active)
+        if self.exact_contacts or running.size < 2:
+            return []
+        rows = running[self.max_steps - self.steps[running] >= MIN_LEFT][1::2]
+        out = []
+        for i in rows:
+            out.append((int(i), {
+                "state": self.b.state[i].copy(), "warning": self.b.warning[i].copy(), "steps": int(self.steps[i]),
+                "total": float(self.total[i]), "terms": self.terms[:, i].copy(), "final_x": float(self.final_x[i]),
+                "x_before": float(self.x_before[i]), "x_hist": self.x_hist[i].copy(), "obs": self.obs[i].copy(),
+            }))
+        self.active[rows] = False
+        self.moved[rows] = True
+        return out
 
     def _contact_cost(self) -> np.ndarray:
         """``reward_terms``'s contact cost of ``self.cfrc``."""
@@ -400,13 +497,10 @@ class _Episodes:
     def advance(self, ids: np.ndarray, error: np.ndarray) -> None:
         """After ``Batch.step`` of ``ids``, which must be every running simulation
         (``flatnonzero(active)``; ``error``: which of them raised): rewards,
-        terminations and the next observations (``kernel.advance``).
-
-        Every running simulation has made the same number of steps, ``self.k``."""
+        terminations and the next observations (``kernel.advance``)."""
         if ids.size != np.count_nonzero(self.active):
             raise ValueError("advance: ids must be every running simulation")
         s = self.settings
-        self.k += 1
         if self.exact_contacts:
             for i in ids[~error]:
                 self.b.get_data(int(i), self._scratch)
@@ -426,7 +520,7 @@ class _Episodes:
             self.active, self.steps, self.code, self.qv, self.x_after, self.x_before, self.ctrl_cost, contact,
             survive, self.warnings, self.warn_ids, self.error, healthy, self.half_x, self.half_y, self.x_hist, self.total, self.terms,
             self.final_x, self.obs,
-            self.k, self.dt, s.forward_reward_weight, self.max_steps,
+            self.dt, s.forward_reward_weight, self.max_steps,
             -1 if self.window is None else self.window, s.stall_distance,
             np.nan if s.flip_threshold is None else s.flip_threshold,
             self.any_field, s.terminate_when_unhealthy, s.flip_threshold is not None, self.exact_contacts,
@@ -445,8 +539,8 @@ class _Episodes:
     def results(self) -> list:
         out: list = []
         for i in range(self.n):
-            if not self.ok[i]:
-                out.append(None)
+            if not self.ok[i] or self.moved[i]:
+                out.append(MOVED if self.moved[i] else None)
                 continue
             terms = {k: float(self.terms[c, i]) for c, k in enumerate(_TERM_KEYS)}
             out.append(EpisodeResult(float(self.total[i]), int(self.steps[i]), kernel.REASONS[self.code[i]], terms,
@@ -475,18 +569,27 @@ def _step(b: mjbatch.Batch, ids: np.ndarray, nstep: int) -> np.ndarray:
 def run_batch(
     ants: Sequence[Any],
     weights: np.ndarray,
-    seeds: Sequence[int],
+    seeds: Sequence[int] | None,
     settings: Any,
     max_steps: int,
     *,
     threads: int = 0,
+    moved: Sequence[dict] | None = None,
+    handoff: Handoff | None = None,
+    tags: Sequence[Any] | None = None,
 ) -> list:
     """Episodes of ``ants[i]`` (``physics.AntModel``) driven by ``weights[i]``
     (``(n, 728)``), reset with ``seeds[i]``, all with ``settings`` and
     ``max_steps``, on one ``Batch`` of ``threads`` threads (0: every CPU).
 
-    Returns an ``EpisodeResult`` per simulation, or ``None`` where MuJoCo
-    refused the reset (the caller runs those on the reference path).
+    ``moved``: instead of a reset, simulation i continues the episode
+    ``moved[i]`` another batch gave away (``seeds`` unused). ``handoff``: asked
+    between control steps whether another evaluator wants episodes; if so it is
+    given ``(tags[row], state)`` for the episodes given away (``_Episodes.give_away``).
+
+    Returns an ``EpisodeResult`` per simulation, ``None`` where MuJoCo refused
+    the reset (the caller runs those on the reference path), ``MOVED`` for an
+    episode given away.
     """
     n = len(ants)
     if n == 0:
@@ -494,9 +597,17 @@ def run_batch(
     models = [a.model for a in ants]
     b = mjbatch.Batch(models[0], n, threads, persistent=settings.contact_cost_weight != 0)
     b.set_models(models)
-    ep = _Episodes(b, ants, np.asarray(weights, dtype=np.float64), seeds, settings, max_steps)
+    ep = _Episodes(b, ants, np.asarray(weights, dtype=np.float64), settings, max_steps)
+    if moved is None:
+        ep.start(seeds)
+    else:
+        ep.load(moved)
+    tags = list(range(n)) if tags is None else tags
     nstep = int(settings.frame_skip)
     while (ids := np.flatnonzero(ep.active)).size:
+        if handoff is not None and handoff.asked():
+            handoff.give([(tags[i], state) for i, state in ep.give_away()])
+            ids = np.flatnonzero(ep.active)
         ep.act()
         ep.advance(ids, _step(b, ids, nstep))
     return ep.results()

@@ -9,6 +9,14 @@ every worker), each worker runs its share as one ``map``, and the results are pu
 back in job order. An episode depends only on its job, so neither the number of
 workers nor which worker ran a job changes a result.
 
+Work stealing: episodes end at different steps (the study's terminations), so
+one worker's share may end long before another's. A worker out of work then asks
+the busiest for episodes; between two control steps that one gives away every
+other running episode (its ``MjData`` state row and bookkeeping, ``BatchEvaluator``'s
+``Handoff``), and the idle worker builds their models and continues them, bit
+for bit (``_Map``). Measured (README, Speed): on the study's terminations on one
+terrain, warm, 0.92 of what the 2 cores delivered together against 0.79 without it.
+
 Why processes and not the batch's own threads: a ``Batch`` on several threads
 steps in lockstep (every running simulation one control step, then the Python
 bookkeeping while its threads wait), so an odd population leaves a thread idle on
@@ -29,6 +37,7 @@ raised by the episode code (a bad job) is raised by ``map`` as it was raised.
 from __future__ import annotations
 
 import multiprocessing as mp
+from multiprocessing import connection as mp_connection
 import os
 import pickle
 import signal
@@ -57,14 +66,37 @@ def _clear(ev: Any) -> None:
     physics._geometry.cache_clear()
 
 
+class _Handoff:
+    """A worker's side of work stealing (``batch.Handoff``): during a map the caller
+    may send ``("steal",)``; the worker answers ``("moved", [(tag, state), ...])``
+    with the episodes it gives away (maybe none) and goes on with the others."""
+
+    def __init__(self, conn: Any) -> None:
+        self.conn = conn
+
+    def asked(self) -> bool:
+        if not self.conn.poll():
+            return False
+        msg = self.conn.recv()  # EOFError if the caller is gone: the map ends, then the worker
+        if msg != ("steal",):
+            raise RuntimeError(f"an evaluation worker got {msg!r} during a map")
+        return True
+
+    def give(self, episodes: list) -> None:
+        self.conn.send(("moved", episodes))
+
+
 def _serve(conn: Any, cache_size: int) -> None:
     """A worker's loop: first ``("ok", None)`` once it has imported the batch path
     (or ``("error", exc, text)`` if it cannot, e.g. numba missing); then
-    ``("map", jobs)`` -> ``("ok", results)`` or ``("error", exc, text)``;
-    ``("clear",)`` drops its caches; ``None`` or a closed pipe ends it."""
+    ``("map", jobs)`` or ``("resume", [(job, state), ...])`` -> ``("ok", results)``
+    (``None`` for episodes given away) or ``("error", exc, text)``, answering
+    ``("steal",)`` meanwhile (``_Handoff``); ``("clear",)`` drops its caches; a
+    ``("steal",)`` that comes after its map has ended is dropped; ``None`` or a
+    closed pipe ends it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        from coevo.evaluation.batch import BatchEvaluator
+        from coevo.evaluation.batch import MOVED, BatchEvaluator
 
         ev = BatchEvaluator(1, cache_size=cache_size)
     except Exception as exc:
@@ -72,6 +104,7 @@ def _serve(conn: Any, cache_size: int) -> None:
         return
     if not _try_send(conn, ("ok", None)):
         return
+    handoff = _Handoff(conn)
     while True:
         try:
             msg = conn.recv()
@@ -79,9 +112,12 @@ def _serve(conn: Any, cache_size: int) -> None:
             return
         if msg is None:
             return
+        if msg == ("steal",):  # asked after this worker's map had ended: nothing to give
+            continue
         try:
-            if msg[0] == "map":
-                reply: tuple = ("ok", ev.map(msg[1]))
+            if msg[0] in ("map", "resume"):
+                out = ev.map(msg[1], handoff) if msg[0] == "map" else ev.resume(msg[1], handoff)
+                reply: tuple = ("ok", [None if r == MOVED else r for r in out])
             elif msg[0] == "clear":
                 _clear(ev)
                 reply = ("ok", None)
@@ -157,13 +193,19 @@ class BatchPool:
     Args:
         processes: worker processes; 0 for one per CPU of this process.
         cache_size: compiled models each worker keeps between ``map`` calls.
+        steal: a worker that has run out of work takes running episodes from a
+            busy one (``_Map``); False: each runs its round-robin share alone (the
+            results are the same; for comparison).
     """
 
-    def __init__(self, processes: int = 0, *, cache_size: int = 32) -> None:
+    def __init__(self, processes: int = 0, *, cache_size: int = 32, steal: bool = True) -> None:
         if processes < 0:
             raise ValueError(f"processes must be >= 0 (got {processes})")
         self.processes = int(processes) or default_threads()
         self.cache_size = int(cache_size)
+        self.steal = bool(steal)
+        self.moved = 0
+        """Episodes handed from one worker to another so far."""
         self._local = None
         if self.processes == 1:
             from coevo.evaluation.batch import BatchEvaluator
@@ -190,11 +232,13 @@ class BatchPool:
             return []
         k = min(self.processes, len(jobs))
         self.start(k)
-        shares = [jobs[w::k] for w in range(k)]
-        replies = self._run([("map", share) for share in shares])
-        results: list = [None] * len(jobs)
-        for w, reply in enumerate(replies):
-            results[w::k] = reply
+        try:
+            results, error = _Map(self, jobs, k).run()
+        except BaseException:  # Ctrl-C, a worker that died twice: replies may be on their way
+            self._discard()
+            raise
+        if error is not None:
+            _raise_error(error)
         return results
 
     def clear(self) -> None:
@@ -202,7 +246,15 @@ class BatchPool:
         if self._local is not None:
             _clear(self._local)
         elif self._workers:
-            self._run([("clear",)] * len(self._workers))
+            try:
+                replies = [w.recv() for w in self._workers if w.send(("clear",))]
+            except BaseException:
+                self._discard()
+                raise
+            for reply in replies:
+                if reply is None:  # dead: the next map replaces it, with empty caches
+                    continue
+                _raise_error(reply)
 
     def close(self) -> None:
         """Stop the workers (the pool stays usable: the next ``map`` starts new ones)."""
@@ -247,20 +299,6 @@ class BatchPool:
             self._discard()
             raise
 
-    def _run(self, messages: list[tuple]) -> list:
-        """Send ``messages[w]`` to worker w and gather the replies; raise the first
-        episode error (after every reply is in, so the pool stays usable). Anything
-        else that interrupts the gathering (Ctrl-C, a worker that died twice) leaves
-        replies on their way: those workers are discarded, the next map starts new ones."""
-        try:
-            replies = self._gather(messages)
-        except BaseException:
-            self._discard()
-            raise
-        for reply in replies:
-            _raise_error(reply)
-        return [reply[1] for reply in replies]
-
     def _discard(self) -> None:
         """Stop the workers at once, whatever they are doing."""
         workers, self._workers = self._workers, []
@@ -270,34 +308,126 @@ class BatchPool:
         for w in workers:
             w.proc.join(timeout=5)
 
-    def _gather(self, messages: list[tuple]) -> list:
-        """Send ``messages[w]`` to worker w, gather the replies; replace dead workers
-        and run their message again (``RETRIES``)."""
-        attempts = [0] * len(messages)
-        pending = list(range(len(messages)))
-        replies: list = [None] * len(messages)
-        while pending:
-            for w in pending:
-                self._workers[w].send(messages[w])
-            died = []
-            for w in pending:
-                reply = self._workers[w].recv()
+    def _replace(self, w: int) -> None:
+        """A fresh worker in place of worker ``w`` (dead), waited for."""
+        self._workers[w].stop(timeout=1)
+        self._workers[w] = _Worker(self._ctx, self.cache_size)
+        self._workers[w].ready()
+
+
+class _Map:
+    """One ``BatchPool.map``: the shares dealt out round-robin, then work stealing.
+
+    Each busy worker runs one task, a ``("map", jobs)`` or ``("resume", episodes)``
+    message over some of the map's jobs (``task[w]``: their indices, in message
+    order). A worker that has finished its task asks a busy one for episodes
+    (``("steal",)``; the one with the most jobs not yet returned or given away); the
+    episodes that worker gives away (``("moved", ...)``, between two of its control
+    steps) go to the idle one as its next task. A worker that dies is replaced and
+    the jobs of its task it had not given away run again on the new one, from
+    their start (an episode depends only on its job: the results are the same);
+    a job in ``RETRIES + 1`` deaths ends the map with a ``RuntimeError``."""
+
+    def __init__(self, pool: BatchPool, jobs: list, k: int) -> None:
+        self.pool, self.jobs = pool, jobs
+        self.results: list = [None] * len(jobs)
+        self.error: tuple | None = None  # the first ("error", exc, text) reply
+        self.task: dict[int, list[int]] = {}  # busy worker -> its task's job indices
+        self.gone: dict[int, set[int]] = {}  # busy worker -> the indices it gave away
+        self.asked: dict[int, int] = {}  # busy worker asked for episodes -> the idle worker waiting for them
+        self.refused: set[int] = set()  # busy workers that had none to give in their task
+        self.idle: set[int] = set()  # workers with no task, not waiting for episodes
+        self.deaths = [0] * len(jobs)
+        for w in range(k):
+            self._send(w, list(range(w, len(jobs), k)))
+
+    def run(self) -> tuple[list, tuple | None]:
+        while self.task:
+            conns = {self.pool._workers[w].conn: w for w in self.task}
+            for conn in mp_connection.wait(list(conns)):
+                w = conns[conn]
+                if w not in self.task or self.pool._workers[w].conn is not conn:
+                    continue  # replaced, or its task ended, while this batch of events was handled
+                reply = self.pool._workers[w].recv()
                 if reply is None:
-                    died.append(w)
+                    self._died(w)
+                elif reply[0] == "moved":
+                    self._moved(w, reply[1])
                 else:
-                    replies[w] = reply
-            for w in died:
-                code = self._workers[w].proc.exitcode
-                attempts[w] += 1
-                if attempts[w] > RETRIES:
-                    raise RuntimeError(
-                        f"an evaluation worker died {attempts[w]} times on the same jobs (last exit code {code})"
-                    )
-                self._workers[w].stop(timeout=1)
-                self._workers[w] = _Worker(self._ctx, self.cache_size)
-                self._workers[w].ready()
-            pending = died
-        return replies
+                    self._done(w, reply)
+            for w in sorted(self.idle):
+                self._steal(w)
+        if self.error is None:
+            assert all(r is not None for r in self.results), "a job without a result"
+        return self.results, self.error
+
+    def _send(self, w: int, indices: list[int], states: list | None = None) -> None:
+        """Give worker ``w`` the task ``indices``: from their start, or continuing ``states``."""
+        self.idle.discard(w)
+        self.task[w], self.gone[w] = indices, set()
+        if states is None:
+            msg: tuple = ("map", [self.jobs[i] for i in indices])
+        else:
+            msg = ("resume", [(self.jobs[i], st) for i, st in zip(indices, states)])
+        if not self.pool._workers[w].send(msg):
+            self._died(w)
+
+    def _done(self, w: int, reply: tuple) -> None:
+        indices, gone = self.task.pop(w), self.gone.pop(w)
+        if reply[0] == "ok":
+            for i, r in zip(indices, reply[1]):
+                if i not in gone:
+                    self.results[i] = r
+        elif self.error is None:
+            self.error = reply
+        self._free(w)
+
+    def _moved(self, v: int, episodes: list) -> None:
+        w = self.asked.pop(v)
+        if not episodes:
+            self.refused.add(v)
+            self.idle.add(w)
+            return
+        indices = [self.task[v][tag] for tag, _ in episodes]
+        self.gone[v].update(indices)
+        self.pool.moved += len(indices)
+        self._send(w, indices, [st for _, st in episodes])
+
+    def _free(self, w: int) -> None:
+        """Worker ``w`` has no task now; an idle worker that waited for its episodes waits no more."""
+        self.refused.discard(w)
+        self.idle.add(w)
+        waiting = self.asked.pop(w, None)  # w ended its task before it read the request: none come
+        if waiting is not None:
+            self.idle.add(waiting)
+
+    def _steal(self, w: int) -> None:
+        """Idle worker ``w`` asks the busy worker with the most jobs left for episodes."""
+        if not self.pool.steal:
+            return
+        left = {v: len(t) - len(self.gone[v]) for v, t in self.task.items()
+                if v not in self.refused and v not in self.asked}
+        if not left:
+            return
+        v = max(left, key=lambda v: (left[v], -v))
+        self.idle.discard(w)
+        self.asked[v] = w
+        self.pool._workers[v].send(("steal",))  # if v is dead, its recv says so
+
+    def _died(self, w: int) -> None:
+        indices, gone = self.task.pop(w, []), self.gone.pop(w, set())
+        todo = [i for i in indices if i not in gone]
+        code = self.pool._workers[w].proc.exitcode
+        for i in todo:
+            self.deaths[i] += 1
+            if self.deaths[i] > RETRIES:
+                raise RuntimeError(
+                    f"an evaluation worker died {self.deaths[i]} times on the same jobs (last exit code {code})"
+                )
+        self._free(w)
+        self.pool._replace(w)
+        if todo:
+            self._send(w, todo)
 
 
 def _raise_error(reply: tuple) -> None:

@@ -55,7 +55,7 @@ def up_z(w: float, x: float, y: float, z: float) -> float:
 def advance(
     active, steps, code, qv, x_after, x_before, ctrl_cost, contact, survive, warnings, warn_ids, error, healthy,
     half_x, half_y, x_hist, total, terms, final_x, obs,
-    k, dt, forward_weight, max_steps, window, stall_distance, flip_threshold,
+    dt, forward_weight, max_steps, window, stall_distance, flip_threshold,
     edges, unhealthy, flips, exact_contacts, survive_term,
 ):
     """One control step's bookkeeping for the ``active`` rows, just stepped; returns how many ended.
@@ -72,8 +72,9 @@ def advance(
     ``~healthy``, ``flips`` below ``flip_threshold``, a stall after ``window``
     steps (``window < 0``: none) of ring buffer ``x_hist``) give ``code[i]`` the
     first reason in ``REASONS`` order, else ``TIME_LIMIT`` at step ``max_steps``;
-    an ended row is no longer ``active``. ``k``: the control steps every running
-    row has now made."""
+    an ended row is no longer ``active``. Each row's own count ``steps[i]`` is its
+    step number (rows may have started at different times: episodes handed from
+    one batch to another carry theirs)."""
     n = active.shape[0]
     w1 = window + 1
     ended = 0
@@ -81,6 +82,7 @@ def advance(
         if not active[i]:
             continue
         steps[i] += 1
+        k = steps[i]
         xa = x_after[i]
         forward = (xa - x_before[i]) / dt * forward_weight
         reward = (forward + survive[i]) - (ctrl_cost[i] + contact[i])

@@ -229,7 +229,103 @@ def test_trainer_with_the_batch_evaluator_matches_the_local_one(tmp_path, backen
         assert np.array_equal(local[2][k], batched[2][k]), k
 
 
+class AskEvery:
+    """A ``batch.Handoff`` that asks for episodes at every ``period``-th control step and keeps what it gets."""
+
+    def __init__(self, period: int) -> None:
+        self.period, self.polls, self.given = period, 0, []
+
+    def asked(self) -> bool:
+        self.polls += 1
+        return self.polls % self.period == 0
+
+    def give(self, episodes) -> None:
+        self.given.append(episodes)
+
+
+def test_episodes_handed_over_mid_episode_end_as_where_they_started(jobs, references):
+    """Episodes given away between control steps (again and again) and continued by
+    other evaluators give the references bit for bit, whatever their ending."""
+    from coevo.evaluation.batch import MIN_LEFT, MOVED
+
+    first = AskEvery(7)
+    got = BatchEvaluator(1).map(jobs, handoff=first)
+    moved_twice = 0
+
+    def continue_elsewhere(given, owner):  # given: [(tag, state)], owner: tag -> job index
+        nonlocal moved_twice
+        again = AskEvery(5)
+        out = BatchEvaluator(1).resume([(jobs[owner(t)], st) for t, st in given], handoff=again)
+        for (t, _), r in zip(given, out):
+            if r == MOVED:
+                moved_twice += 1
+            else:
+                got[owner(t)] = r
+        for more in again.given:
+            if more:
+                continue_elsewhere(more, lambda t2, given=given: owner(given[t2][0]))
+
+    moved = [t for batch in first.given for t, _ in batch]
+    assert all(got[t] == MOVED for t in moved)
+    for batch in first.given:
+        if batch:
+            continue_elsewhere(batch, lambda t: t)
+    assert_identical(got, references)
+    assert len(moved) >= 8 and moved_twice >= 2
+    reasons = {references[t].reason for t in moved}
+    assert {"stalled", "time_limit"} <= reasons and len(reasons) >= 3, reasons
+    assert all(jobs[t].env_kwargs.get("contact_cost_weight", 5e-4) == 0 for t in moved)  # a persistent batch keeps its own
+    assert all(jobs[t].max_steps >= MIN_LEFT for t in moved)
+
+
 # ---------------------------------------------------------------- BatchPool: the batch backend's processes
+
+
+@pytest.fixture(scope="module")
+def uneven(jobs, references):
+    """Short episodes for worker 0 (even places), 600-step ones for worker 1: worker 0
+    runs out of work long before worker 1 and takes episodes from it."""
+    rng = np.random.default_rng(7)
+    steady = {**STUDY, "stall_window": None, "flip_threshold": None}
+    long = [Job(M.DEFAULT_BOUNDS.sample(rng), rng.normal(0, 0.1, 728), TERRAINS[k % 2], k, steady, 600)
+            for k in range(6)]
+    out = [j for pair in zip(jobs[:6], long) for j in pair]
+    want = [r for pair in zip(references[:6], [reference(j) for j in long]) for r in pair]
+    return out, want
+
+
+def test_a_worker_out_of_work_takes_running_episodes(uneven):
+    from coevo.evaluation.batch_pool import BatchPool
+
+    jobs, want = uneven
+    with BatchPool(2) as pool, BatchPool(2, steal=False) as alone:
+        assert_identical(pool.map(jobs), want)
+        assert pool.moved >= 3  # half of worker 1's six at least once
+        assert_identical(alone.map(jobs), want)
+        assert alone.moved == 0
+
+
+@pytest.mark.parametrize("kill_on", ["resume", "steal"])
+def test_a_worker_killed_around_a_handover_costs_nothing(uneven, monkeypatch, kill_on):
+    """The worker continuing given-away episodes, or the one asked to give them, is
+    SIGKILLed: their unfinished jobs run again from their start on a new worker."""
+    from coevo.evaluation import batch_pool
+
+    jobs, want = uneven
+    send = batch_pool._Worker.send
+    killed = []
+
+    def send_then_kill(worker, msg):
+        ok = send(worker, msg)
+        if msg is not None and msg[0] == kill_on and not killed:
+            killed.append(worker.proc.pid)
+            os.kill(worker.proc.pid, signal.SIGKILL)
+        return ok
+
+    monkeypatch.setattr(batch_pool._Worker, "send", send_then_kill)
+    with batch_pool.BatchPool(2) as pool:
+        assert_identical(pool.map(jobs), want)
+        assert killed and killed[0] not in pool.pids() and len(pool.pids()) == 2
 
 
 @pytest.mark.parametrize("processes", [2, 3])

@@ -67,6 +67,22 @@ def _reference_step(st, k, s, half, exact_contacts, survive_term):
     return int(ended.sum())
 
 
+def _reference_by_step(st, s, half, exact_contacts, survive_term):
+    """``_reference_step`` once per step number among the running rows: ``advance``
+    takes each row's step from its own count (episodes moved between batches
+    carry theirs), so rows at different steps share a call."""
+    active = st["active"].copy()
+    step = st["steps"] + 1  # each row's, before any group's call counts it
+    ended = 0
+    for k in np.unique(step[active]):
+        group = active & (step == k)
+        st["active"] = group.copy()
+        ended += _reference_step(st, int(k), s, half, exact_contacts, survive_term)
+        active = (active & ~group) | st["active"]
+    st["active"] = active
+    return ended
+
+
 def _state(rng, n):
     qv = rng.normal(0, 1, (n, 29))
     qv[:, 0] *= 3
@@ -74,7 +90,7 @@ def _state(rng, n):
     qv[rng.random(n) < 0.02, 5] = np.inf
     warn = (rng.random((n, 3)) < 0.02).astype(np.int32)
     return {
-        "active": rng.random(n) < 0.9, "steps": rng.integers(0, 50, n), "qv": qv,
+        "active": rng.random(n) < 0.9, "steps": rng.choice([2, 6, 7, 59], n), "qv": qv,
         "x_after": qv[:, 0] + rng.normal(0, 0.01, n), "x_before": qv[:, 0].copy(),
         "ctrl_cost": rng.random(n), "contact": rng.random(n) * rng.choice([0.0, 1.0]),
         "survive": rng.choice([-0.0, 0.0, 1.0], n), "warn": warn, "error": rng.random(n) < 0.03,
@@ -90,6 +106,7 @@ def _ties(st, half, k, stall_distance, w1):
     last state column; returns row 0's up_z, to be used as the flip threshold."""
     rows = slice(0, 5)
     st["active"][rows], st["error"][rows], st["warn"][rows] = True, False, 0
+    st["steps"][rows] = k - 1  # this step is their k-th
     qv = st["qv"]
     qv[rows] = np.abs(qv[rows]) * 0.1  # finite, inside the field, not flipped (w > 0 small tilt below)
     qv[rows, 3] = 1.0
@@ -109,7 +126,7 @@ def test_advance_is_the_numpy_bookkeeping():
     for trial in range(12):
         half = (2.5, 3.0)
         exact_contacts, survive_term = bool(trial % 4 < 2), bool(trial % 3 == 0)
-        k = (3, 7, 8, 60)[trial % 4]  # before, at and after the stall window; the time limit
+        k = (3, 7, 8, 60)[trial % 4]  # the tie rows' step: before, at and after the stall window; the time limit
         want = _state(rng, n)
         threshold = _ties(want, half, k, stall_distance=0.5, w1=8)
         s = physics.AntSettings(stall_window=7, stall_distance=0.5, flip_threshold=(threshold, -0.3, -0.1)[trial % 3],
@@ -118,12 +135,12 @@ def test_advance_is_the_numpy_bookkeeping():
         got = {key: v.copy() if isinstance(v, np.ndarray) else v for key, v in want.items()}
         got["code"] = np.zeros(n, dtype=np.int8)
         run0 = want["active"].copy()
-        ended_want = _reference_step(want, k, s, half, exact_contacts, survive_term)
+        ended_want = _reference_by_step(want, s, half, exact_contacts, survive_term)
         ended = kernel.advance(
             got["active"], got["steps"], got["code"], got["qv"], got["x_after"], got["x_before"],
             got["ctrl_cost"], got["contact"], got["survive"], got["warn"], np.arange(3), got["error"], got["healthy"],
             np.full(n, half[0]), np.full(n, half[1]), got["x_hist"], got["total"], got["terms"], got["final_x"],
-            got["obs"], k, got["dt"], s.forward_reward_weight, got["max_steps"], s.stall_window,
+            got["obs"], got["dt"], s.forward_reward_weight, got["max_steps"], s.stall_window,
             s.stall_distance, s.flip_threshold, True, s.terminate_when_unhealthy, True, exact_contacts,
             survive_term,
         )
