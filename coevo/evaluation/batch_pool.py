@@ -66,34 +66,52 @@ def _clear(ev: Any) -> None:
     physics._geometry.cache_clear()
 
 
+POLL_EVERY = 4
+"""A worker looks for a request for episodes every this many control steps (a
+``poll`` is ~4 µs; a control step of one simulation ~250 µs)."""
+
+
 class _Handoff:
-    """A worker's side of work stealing (``batch.Handoff``): during a map the caller
+    """A worker's side of work stealing (``batch.Handoff``): during a task the caller
     may send ``("steal",)``; the worker answers ``("moved", [(tag, state), ...])``
-    with the episodes it gives away (maybe none) and goes on with the others."""
+    as soon as it has episodes to give (its running batch may have none yet: one
+    episode left, none with ``MIN_LEFT`` steps, a persistent batch; then it tries
+    again every control step, and a batch later in the task may give them), and
+    not at all if its task ends first (the caller counts the request void then)."""
 
     def __init__(self, conn: Any) -> None:
         self.conn = conn
+        self.pending = False  # a request not answered yet
+        self.steps = 0
+
+    def new_task(self) -> None:
+        """A request from an earlier task is void (the caller saw that task end)."""
+        self.pending, self.steps = False, 0
 
     def asked(self) -> bool:
-        if not self.conn.poll():
-            return False
+        self.steps += 1
+        if self.pending or self.steps % POLL_EVERY or not self.conn.poll():
+            return self.pending
         msg = self.conn.recv()  # EOFError if the caller is gone: the map ends, then the worker
         if msg != ("steal",):
             raise RuntimeError(f"an evaluation worker got {msg!r} during a map")
+        self.pending = True
         return True
 
     def give(self, episodes: list) -> None:
-        self.conn.send(("moved", episodes))
+        if episodes:
+            self.conn.send(("moved", episodes))
+            self.pending = False
 
 
-def _serve(conn: Any, cache_size: int) -> None:
+def _serve(conn: Any, cache_size: int, steal: bool = True) -> None:
     """A worker's loop: first ``("ok", None)`` once it has imported the batch path
     (or ``("error", exc, text)`` if it cannot, e.g. numba missing); then
     ``("map", jobs)`` or ``("resume", [(job, state), ...])`` -> ``("ok", results)``
     (``None`` for episodes given away) or ``("error", exc, text)``, answering
-    ``("steal",)`` meanwhile (``_Handoff``); ``("clear",)`` drops its caches; a
-    ``("steal",)`` that comes after its map has ended is dropped; ``None`` or a
-    closed pipe ends it."""
+    ``("steal",)`` meanwhile (``_Handoff``; not with ``steal`` False); ``("clear",)``
+    drops its caches; a ``("steal",)`` that comes after its task has ended is
+    dropped; ``None`` or a closed pipe ends it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         from coevo.evaluation.batch import MOVED, BatchEvaluator
@@ -104,7 +122,7 @@ def _serve(conn: Any, cache_size: int) -> None:
         return
     if not _try_send(conn, ("ok", None)):
         return
-    handoff = _Handoff(conn)
+    handoff = _Handoff(conn) if steal else None
     while True:
         try:
             msg = conn.recv()
@@ -116,6 +134,8 @@ def _serve(conn: Any, cache_size: int) -> None:
             continue
         try:
             if msg[0] in ("map", "resume"):
+                if handoff is not None:
+                    handoff.new_task()
                 out = ev.map(msg[1], handoff) if msg[0] == "map" else ev.resume(msg[1], handoff)
                 reply: tuple = ("ok", [None if r == MOVED else r for r in out])
             elif msg[0] == "clear":
@@ -140,9 +160,10 @@ def _serve(conn: Any, cache_size: int) -> None:
 
 
 class _Worker:
-    def __init__(self, ctx: Any, cache_size: int) -> None:
+    def __init__(self, ctx: Any, cache_size: int, steal: bool = True) -> None:
         self.conn, child = ctx.Pipe()
-        self.proc = ctx.Process(target=_serve, args=(child, cache_size), daemon=True, name="coevo-batch-worker")
+        self.proc = ctx.Process(target=_serve, args=(child, cache_size, steal), daemon=True,
+                                name="coevo-batch-worker")
         before = os.environ.get("OMP_NUM_THREADS")
         os.environ.setdefault("OMP_NUM_THREADS", "1")  # the worker's (spawn copies the environment): one BLAS thread
         try:
@@ -291,7 +312,7 @@ class BatchPool:
         try:
             new = []
             while len(self._workers) < k:
-                new.append(_Worker(self._ctx, self.cache_size))
+                new.append(_Worker(self._ctx, self.cache_size, self.steal))
                 self._workers.append(new[-1])
             for w in new:  # started together, waited for in turn
                 w.ready()
@@ -311,7 +332,7 @@ class BatchPool:
     def _replace(self, w: int) -> None:
         """A fresh worker in place of worker ``w`` (dead), waited for."""
         self._workers[w].stop(timeout=1)
-        self._workers[w] = _Worker(self._ctx, self.cache_size)
+        self._workers[w] = _Worker(self._ctx, self.cache_size, self.steal)
         self._workers[w].ready()
 
 
@@ -335,7 +356,6 @@ class _Map:
         self.task: dict[int, list[int]] = {}  # busy worker -> its task's job indices
         self.gone: dict[int, set[int]] = {}  # busy worker -> the indices it gave away
         self.asked: dict[int, int] = {}  # busy worker asked for episodes -> the idle worker waiting for them
-        self.refused: set[int] = set()  # busy workers that had none to give in their task
         self.idle: set[int] = set()  # workers with no task, not waiting for episodes
         self.deaths = [0] * len(jobs)
         for w in range(k):
@@ -369,6 +389,9 @@ class _Map:
             msg: tuple = ("map", [self.jobs[i] for i in indices])
         else:
             msg = ("resume", [(self.jobs[i], st) for i, st in zip(indices, states)])
+        if self.pool._workers[w].send(msg):
+            return
+        self.pool._replace(w)  # it died idle: the message never reached it, so no job is charged
         if not self.pool._workers[w].send(msg):
             self._died(w)
 
@@ -384,10 +407,6 @@ class _Map:
 
     def _moved(self, v: int, episodes: list) -> None:
         w = self.asked.pop(v)
-        if not episodes:
-            self.refused.add(v)
-            self.idle.add(w)
-            return
         indices = [self.task[v][tag] for tag, _ in episodes]
         self.gone[v].update(indices)
         self.pool.moved += len(indices)
@@ -395,7 +414,6 @@ class _Map:
 
     def _free(self, w: int) -> None:
         """Worker ``w`` has no task now; an idle worker that waited for its episodes waits no more."""
-        self.refused.discard(w)
         self.idle.add(w)
         waiting = self.asked.pop(w, None)  # w ended its task before it read the request: none come
         if waiting is not None:
@@ -405,8 +423,7 @@ class _Map:
         """Idle worker ``w`` asks the busy worker with the most jobs left for episodes."""
         if not self.pool.steal:
             return
-        left = {v: len(t) - len(self.gone[v]) for v, t in self.task.items()
-                if v not in self.refused and v not in self.asked}
+        left = {v: len(t) - len(self.gone[v]) for v, t in self.task.items() if v not in self.asked}
         if not left:
             return
         v = max(left, key=lambda v: (left[v], -v))

@@ -305,6 +305,35 @@ def test_a_worker_out_of_work_takes_running_episodes(uneven):
         assert alone.moved == 0
 
 
+def test_a_busy_worker_that_cannot_give_yet_gives_from_a_later_batch(monkeypatch):
+    """Worker 1's share runs a batch that cannot give episodes (exact contact cost: a
+    persistent batch) when worker 0 asks, then a batch of long episodes: the request
+    waits, and episodes of the second batch move."""
+    from coevo.evaluation import batch_pool
+
+    rng = np.random.default_rng(8)
+    steady = {**STUDY, "stall_window": None, "flip_threshold": None}
+    short = [Job(M.DEFAULT_BOUNDS.sample(rng), rng.normal(0, 0.1, 728), "flat", k, steady, 10) for k in range(6)]
+    contacts = [Job(M.DEFAULT_BOUNDS.sample(rng), rng.normal(0, 0.1, 728), "flat", k,
+                    {**steady, "contact_cost_weight": 5e-4}, 300) for k in range(2)]
+    long = [Job(M.DEFAULT_BOUNDS.sample(rng), rng.normal(0, 0.1, 728), "flat", k, steady, 400) for k in range(4)]
+    jobs = [j for pair in zip(short, contacts + long) for j in pair]
+    want = [reference(j) for j in jobs]
+    moved: list[int] = []
+    record = batch_pool._Map._moved
+
+    def recording(self, v, episodes):
+        moved.extend(self.task[v][tag] for tag, _ in episodes)
+        return record(self, v, episodes)
+
+    monkeypatch.setattr(batch_pool._Map, "_moved", recording)
+    with batch_pool.BatchPool(2) as pool:
+        assert_identical(pool.map(jobs[:2]), want[:2])  # workers warm: worker 0 asks within its 10 steps
+        moved.clear()
+        assert_identical(pool.map(jobs), want)
+    assert moved and all(jobs[i].max_steps == 400 for i in moved)
+
+
 @pytest.mark.parametrize("kill_on", ["resume", "steal"])
 def test_a_worker_killed_around_a_handover_costs_nothing(uneven, monkeypatch, kill_on):
     """The worker continuing given-away episodes, or the one asked to give them, is
@@ -440,7 +469,8 @@ def test_pool_workers_end_with_a_killed_caller(tmp_path):
         "    jobs = [Job(np.array(DEFAULT_MORPHOLOGY), np.zeros(728), 'flat', k, {}, 5) for k in range(2)]\n"
         "    pool.map(jobs)\n"
         "    print(*pool.pids(), flush=True)\n"
-        "    pool.map(jobs * 400)  # killed while the workers simulate\n"
+        "    long = [Job(j.morphology, j.weights, j.terrain, j.seed, {}, 200) for j in jobs * 400]\n"
+        "    pool.map(long)  # ~15 s: killed while the workers simulate\n"
     )
     proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True, cwd=tmp_path)
     pids = [int(p) for p in proc.stdout.readline().split()]
