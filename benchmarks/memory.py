@@ -75,6 +75,8 @@ def main() -> None:
                       f"{', '.join(f'{w:.1f}' for w in workers) or 'none'}; {episodes} episodes, "
                       f"{time.perf_counter() - t0:.0f} s)", flush=True)
     early, late = marks[args.checkpoint], marks[args.generations]
+    if isinstance(ev, BatchPool):
+        print(f"episodes handed from one worker to another: {ev.moved}")
     print()
     print("| after generation | RSS (MiB) |\n|---:|---:|")
     print(f"| {args.checkpoint} | {early:.1f} |\n| {args.generations} | {late:.1f} |")
