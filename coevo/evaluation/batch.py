@@ -94,6 +94,10 @@ MOVED = "moved"
 """``map``'s entry for a job whose episode was given to another evaluator."""
 
 
+_TERM_KEYS = physics.REWARD_TERMS
+assert _TERM_KEYS == ("reward_forward", "reward_ctrl", "reward_contact", "reward_survive")  # _Episodes.terms rows
+
+
 class Handoff(Protocol):
     """Lets a running ``map`` give episodes to another evaluator that ran out of
     work (``BatchPool``'s workers). ``asked()`` is polled between control steps;
@@ -103,9 +107,6 @@ class Handoff(Protocol):
     def asked(self) -> bool: ...
 
     def give(self, episodes: list[tuple[Any, dict]]) -> None: ...
-
-_TERM_KEYS = physics.REWARD_TERMS
-assert _TERM_KEYS == ("reward_forward", "reward_ctrl", "reward_contact", "reward_survive")  # _Episodes.terms rows
 
 
 @dataclass(frozen=True, eq=False)
@@ -209,7 +210,7 @@ class BatchEvaluator:
                 for pairs in by_layout.values():
                     out = run_batch(
                         [ant for _, ant in pairs],
-                        np.stack([np.asarray(p.job.weights, dtype=np.float64).reshape(-1) for p, _ in pairs]),
+                        _weights([p for p, _ in pairs]),
                         [p.job.seed for p, _ in pairs],
                         settings,
                         max_steps,
@@ -245,7 +246,7 @@ class BatchEvaluator:
         p0 = prepared[0]
         out = run_batch(
             ants,
-            np.stack([np.asarray(p.job.weights, dtype=np.float64).reshape(-1) for p in prepared]),
+            _weights(prepared),
             None,
             p0.settings,
             int(p0.job.max_steps),
@@ -333,6 +334,11 @@ def _malloc_trim():
         return ctypes.CDLL(None).malloc_trim
     except (OSError, AttributeError):
         return None
+
+
+def _weights(prepared: Sequence[_Prepared]) -> np.ndarray:
+    """The jobs' controller parameters, one float64 row each: ``(n, 728)``."""
+    return np.stack([np.asarray(p.job.weights, dtype=np.float64).reshape(-1) for p in prepared])
 
 
 def _prepare(index: int, job: Job) -> _Prepared | None:
@@ -463,7 +469,7 @@ class _Episodes:
         data the state rows do not hold), and return ``(row, state)`` for each, the
         ``state`` that ``load`` continues from. Called between control steps."""
         running = np.flatnonzero(self.active)
-        if self.exact_contacts or running.size < 2:
+        if self.b.persistent or running.size < 2:
             return []
         rows = running[self.max_steps - self.steps[running] >= MIN_LEFT][1::2]
         out = []
@@ -539,8 +545,11 @@ class _Episodes:
     def results(self) -> list:
         out: list = []
         for i in range(self.n):
-            if not self.ok[i] or self.moved[i]:
-                out.append(MOVED if self.moved[i] else None)
+            if self.moved[i]:
+                out.append(MOVED)
+                continue
+            if not self.ok[i]:
+                out.append(None)
                 continue
             terms = {k: float(self.terms[c, i]) for c, k in enumerate(_TERM_KEYS)}
             out.append(EpisodeResult(float(self.total[i]), int(self.steps[i]), kernel.REASONS[self.code[i]], terms,

@@ -29,8 +29,9 @@ section: 0.95-0.99 of the rate of raw ``mj_step`` in 2 processes at once, agains
 Workers are started with ``spawn`` on the first ``map`` (the caller may hold
 threads, which ``fork`` would copy mid-lock), ignore Ctrl-C (the caller decides
 when to stop) and exit when the caller's end of their pipe closes. A worker that
-dies (killed, out of memory) is replaced and its share run again on the new one;
-a share that kills two workers ends ``map`` with a ``RuntimeError``. An exception
+dies (killed, out of memory) is replaced and the jobs it had neither finished nor
+given away run again on the new one, from their start; jobs that kill two workers
+end ``map`` with a ``RuntimeError``. An exception
 raised by the episode code (a bad job) is raised by ``map`` as it was raised.
 """
 
@@ -47,7 +48,7 @@ from typing import Any, Sequence
 from coevo.evaluation.pool import Job, default_threads
 
 RETRIES = 1
-"""How many times a share whose worker died is run again on a fresh worker."""
+"""How many times a job whose worker died is run again on a fresh worker."""
 
 
 def _try_send(conn: Any, msg: Any) -> bool:
