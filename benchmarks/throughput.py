@@ -28,6 +28,13 @@ within one repetition, with their range: a virtual machine's speed drifts by
   cleared first, in the workers too; its terrain cache stays, as in a run; the pool's
   workers are started before timing, as in a run after its first generation);
   *warm*: the models are in its cache (the stepping loop alone);
+- **what the batch's ratio is made of**: one worker's batch alone on one core
+  (``BatchEvaluator(1)`` in this process, cold and warm) against raw ``mj_step``
+  in one thread, paired; the share of the wall time the pool's workers were on a
+  CPU (their CPU time from ``/proc`` over workers x wall: 1 minus what they idled,
+  waiting for work or for the parent); and their product with what the cores
+  delivered together. That product is what the pool's ratio to the limit comes to
+  if nothing else is lost: a shortfall shows which factor it is in;
 - **joblib + Gymnasium**: ``rollout`` (the Gymnasium environment and the same
   controller) per job on ``joblib.Parallel(n_jobs=cores)`` processes, workers
   started before timing; it builds each model too, so compare it with *cold*.
@@ -237,6 +244,34 @@ def joblib_rate(jobs: list[Job], cores: int) -> float | None:
     return physics_steps(results) / wall
 
 
+def cpu_seconds(pids: list[int]) -> float | None:
+    """User + system CPU time of these processes so far (Linux ``/proc``; None elsewhere)."""
+    try:
+        total = 0
+        for pid in pids:
+            with open(f"/proc/{pid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+            total += int(fields[11]) + int(fields[12])  # utime, stime (fields 14 and 15 of stat)
+        return total / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def pool_rate(jobs: list[Job], pool: BatchPool, cold: bool = False) -> tuple[float, list, float | None]:
+    """``batched_rate`` on ``pool``, and the share of the wall time its workers
+    spent on a CPU (their CPU time / (workers x wall)): 1 minus what they idled."""
+    if cold:
+        pool.clear()
+    pids = pool.pids()
+    c0 = cpu_seconds(pids)
+    t0 = time.perf_counter()
+    results = pool.map(jobs)
+    wall = time.perf_counter() - t0
+    c1 = cpu_seconds(pids) if pool.pids() == pids else None  # a replaced worker: not measured
+    busy = None if c0 is None or c1 is None else (c1 - c0) / (len(pids) * wall)
+    return physics_steps(results) / wall, results, busy
+
+
 def batched_rate(jobs: list[Job], threads: int, ev: BatchEvaluator | BatchPool | None = None,
                  cold: bool = False) -> tuple[float, list]:
     """Physics steps per second of one ``map`` and its results: on ``ev`` (warm
@@ -267,24 +302,36 @@ def median_rates(jobs: list[Job], cores: int, reps: int, lengths: list[int] | No
     gives the median of those paired ratios and their range."""
     raw = RawReplay(jobs, lengths)
     rows = ("cold", "warm", "pool_cold", "pool_warm", "alone_warm", *(f"pool{p}_warm" for p in also))
-    rates: dict[str, list[float]] = {k: [] for k in ("raw", *rows, "joblib", "concurrent")}
+    single = ("one_cold", "one_warm")  # one worker's batch alone on one core, against raw mj_step on one
+    rates: dict[str, list[float]] = {k: [] for k in ("raw", *rows, *single, "joblib", "concurrent",
+                                                       "busy_cold", "busy_warm")}
     extra = {p: BatchPool(p, cache_size=2 * len(jobs)) for p in also}  # more processes than cores
     with ConcurrentRaw(jobs, cores, reps, lengths) as together, \
             BatchEvaluator(cores, cache_size=2 * len(jobs)) as warm_ev, \
             BatchPool(cores, cache_size=2 * len(jobs)) as pool, \
-            BatchPool(cores, cache_size=2 * len(jobs), steal=False) as alone:
+            BatchPool(cores, cache_size=2 * len(jobs), steal=False) as no_steal, \
+            BatchEvaluator(1, cache_size=2 * len(jobs)) as one:
         _, first = batched_rate(jobs, cores, warm_ev)
-        for ev in (pool, alone, *extra.values()):
+        for ev in (pool, no_steal, one, *extra.values()):
             assert batched_rate(jobs, cores, ev)[1] == first  # starts the workers, fills their caches
         for _ in range(reps):
             rates["raw"].append(raw.rate())
             for p, ev in extra.items():
                 rates[f"pool{p}_warm"].append(batched_rate(jobs, cores, ev)[0])
-            rates["pool_cold"].append(batched_rate(jobs, cores, pool, cold=True)[0])
-            w, again = batched_rate(jobs, cores, pool)
+            w, _, busy = pool_rate(jobs, pool, cold=True)
+            rates["pool_cold"].append(w)
+            if busy is not None:
+                rates["busy_cold"].append(busy)
+            w, again, busy = pool_rate(jobs, pool)
             assert again == first
             rates["pool_warm"].append(w)
-            w, again = batched_rate(jobs, cores, alone)
+            if busy is not None:
+                rates["busy_warm"].append(busy)
+            rates["one_cold"].append(batched_rate(jobs, 1)[0])
+            w, again = batched_rate(jobs, 1, one)
+            assert again == first
+            rates["one_warm"].append(w)
+            w, again = batched_rate(jobs, cores, no_steal)
             assert again == first
             rates["alone_warm"].append(w)
             rates["cold"].append(batched_rate(jobs, cores)[0])
@@ -302,6 +349,11 @@ def median_rates(jobs: list[Job], cores: int, reps: int, lengths: list[int] | No
     limit = arr["raw"] * cores
     ratios = {f"{k}/limit": arr[k] / limit for k in (*rows, "concurrent")}
     ratios.update({f"{k}/concurrent": arr[k] / arr["concurrent"] for k in rows})
+    ratios.update({f"{k}/raw": arr[k] / arr["raw"] for k in single})
+    for kind in ("cold", "warm"):  # what the pool's ratio is made of: one worker's, its idling, the cores' together
+        if f"busy_{kind}" in arr:
+            ratios[f"busy_{kind}"] = arr[f"busy_{kind}"]
+            ratios[f"product_{kind}"] = arr[f"one_{kind}"] / arr["raw"] * arr[f"busy_{kind}"] * ratios["concurrent/limit"]
     if "joblib" in arr:
         ratios.update({f"{k}/joblib": arr[k] / arr["joblib"] for k in rows})
         ratios["joblib/limit"] = arr["joblib"] / limit
@@ -397,6 +449,14 @@ def throughput_tables(args, cores: int) -> None:
             print(f"| {label} | {path} | {rr[kind]:,.0f} "
                   f"| {_ratio(q[f'{kind}/limit'])} | {_ratio(q[f'{kind}/concurrent'])} "
                   f"| {_ratio(q.get(f'{kind}/joblib'))} |")
+        print(f"| {label} | what the batch's ratio is made of (cold / warm): one worker alone on one core, "
+              f"× raw mj_step in 1 thread | {rr['one_cold']:,.0f} / {rr['one_warm']:,.0f} "
+              f"| {_ratio(q['one_cold/raw'])} / {_ratio(q['one_warm/raw'])} | | |")
+        if "busy_cold" in q:
+            print(f"| {label} | × the share of the wall time the {cores} workers were on a CPU (1 − idle) | "
+                  f"| {_ratio(q['busy_cold'])} / {_ratio(q['busy_warm'])} | | |")
+            print(f"| {label} | × what the cores delivered together ({cores} at once × limit) = | "
+                  f"| {_ratio(q['product_cold'])} / {_ratio(q['product_warm'])} | | |")
         print(f"| {label} | bound of these episode lengths: {cores} worker shares without stealing / lockstep on {cores} threads | "
               f"| {rr['shares_bound']:.2f} / {rr['bound']:.2f} | | |")
         print(f"| {label} | episodes the batch's workers handed over, per map | {rr['moved_per_map']:.1f} | | | |")
