@@ -279,7 +279,7 @@ def batched_rate(jobs: list[Job], threads: int, ev: BatchEvaluator | BatchPool |
     model), else on a fresh ``BatchEvaluator(threads)`` (cold)."""
     own = ev is None
     if own:  # a trainer's generation builds new bodies: no spawn geometry cached from an earlier run
-        physics._geometry.cache_clear()
+        physics._geometry.clear()
     elif cold:
         ev.clear()
     ev = ev or BatchEvaluator(threads)

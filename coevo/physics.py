@@ -69,6 +69,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from coevo import morphology as morph
+from coevo.lru import Lru
 from coevo.terrains.base import TerrainData
 
 ANT_V5_HEALTHY_Z_RANGE = (0.2, 1.0)
@@ -244,28 +245,45 @@ def build(
     m = morph.as_morphology(morphology)
     terrain = resolve_terrain(terrain)
     path = ant_xml_path(xml_file)
-    geometry = _geometry(path, m.tobytes(), float(settings.reset_noise_scale))
     spec = _terrain_spec(path, terrain).copy()
     morph.apply_to_spec(spec, m)
-    torso = _free_body(spec)
+    model = spec.compile()  # torso at ant.xml's height; moved to its spawn height below
+    noise = float(settings.reset_noise_scale)
+    key = (path, m.tobytes(), noise)
+    geometry = _geometry.get(key)
+    data = None
+    if geometry is None:
+        # the body's kinematics do not involve the ground: the same bits as the body compiled alone
+        data = mujoco.MjData(model)
+        geometry = _geometry.put(key, body_geometry(model, noise, data=data))
     if morph.is_default(m) and terrain.is_plane:
-        spawn_z = float(torso.pos[2])  # ant.xml's 0.75: Ant-v5's spawn, kept for parity
+        spawn_z = float(_free_body(spec).pos[2])  # ant.xml's 0.75: Ant-v5's spawn, kept for parity
     else:
         spawn_z = spawn_height(geometry, terrain, settings)
-        pos = np.array(torso.pos)
-        pos[2] = spawn_z
-        torso.pos = pos
-    model = spec.compile()
+        _move_torso(model, spawn_z, data)
     z_range = healthy_z_range(settings, geometry.standing_height, _default_standing_height(path))
     return AntModel(model, m, terrain, settings, spawn_z, z_range, geometry)
 
 
+def _move_torso(model: mujoco.MjModel, z: float, data: mujoco.MjData | None = None) -> None:
+    """Make ``model`` what compiling it with its free body at height ``z`` gives:
+    that body's position, its free joint's ``qpos0`` and ``qpos_spring``, then
+    ``mj_setConst`` for what the compiler derives from them (statistics, inverse
+    weights; every field is tested equal to a fresh compile). It saves a compile
+    per body: the spawn height needs the body's geometry, which needs a model."""
+    j = _free_joint(model)
+    a = int(model.jnt_qposadr[j])
+    model.body_pos[model.jnt_bodyid[j], 2] = z
+    model.qpos0[a + 2] = z
+    model.qpos_spring[a + 2] = z
+    mujoco.mj_setConst(model, mujoco.MjData(model) if data is None else data)
+
+
 # What ``build`` caches (each a pure function of its key; specs are copied before any edit):
 # parsing the file, a terrain's height field (its ``userdata`` assignment alone takes
-# ~15 ms for a 201 x 1551 field, a spec copy ~1.5 ms; ~1.3 MB each, 64 kept: more than
-# a suite's 49 environments) and a body's spawn geometry (a
-# compile and 50 kinematics passes, the same on every terrain: validation builds one
-# body on every terrain). The key's ``TerrainData`` hashes by identity.
+# ~15 ms for a 201 x 1551 field, a spec copy ~0.5 ms; ~1.3 MB each, 64 kept: more than
+# a suite's 49 environments) and a body's spawn geometry (50 kinematics passes, below).
+# The key's ``TerrainData`` hashes by identity.
 
 
 @lru_cache(maxsize=8)
@@ -282,12 +300,16 @@ def _terrain_spec(path: str, terrain: TerrainData) -> mujoco.MjSpec:
     return spec
 
 
-@lru_cache(maxsize=256)
-def _geometry(path: str, morphology: bytes, noise_scale: float) -> BodyGeometry:
-    """``body_geometry`` of the body ``morphology`` (float64 bytes) compiled alone."""
-    spec = _ant_spec(path).copy()
-    morph.apply_to_spec(spec, np.frombuffer(morphology, dtype=np.float64))
-    return body_geometry(spec.compile(), noise_scale)
+_geometry = Lru(256)
+"""``body_geometry`` by (file, body's float64 bytes, noise scale): the same on every
+terrain (validation builds one body on every terrain); filled by ``build``."""
+
+
+def _free_joint(model: mujoco.MjModel) -> int:
+    free = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+    if len(free) != 1:
+        raise ValueError("the ant model needs exactly one free joint")
+    return free[0]
 
 
 def _free_body(spec: mujoco.MjSpec):
@@ -367,15 +389,14 @@ def _body_points(model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray):
     return pts, np.concatenate([radius, radius]), np.concatenate([ids, ids])
 
 
-def body_geometry(model: mujoco.MjModel, noise_scale: float, samples: int = 5) -> BodyGeometry:
-    """Spawn bounds of a compiled body (see the module docstring)."""
+def body_geometry(model: mujoco.MjModel, noise_scale: float, samples: int = 5,
+                  data: mujoco.MjData | None = None) -> BodyGeometry:
+    """Spawn bounds of a compiled body (see the module docstring), whatever its
+    torso's position and ground; ``data``: scratch ``MjData`` of ``model``."""
     s = float(noise_scale)
-    data = mujoco.MjData(model)
-    free = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
-    if len(free) != 1:
-        raise ValueError("the ant model needs exactly one free joint")
+    data = mujoco.MjData(model) if data is None else data
     base = model.qpos0.copy()
-    a = model.jnt_qposadr[free[0]]
+    a = model.jnt_qposadr[_free_joint(model)]
     base[a : a + 7] = [0, 0, 0, 1, 0, 0, 0]
     hips = [model.joint(leg.hip_joint).id for leg in morph.LEGS]
     ankles = [model.joint(leg.ankle_joint).id for leg in morph.LEGS]

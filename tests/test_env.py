@@ -154,7 +154,7 @@ def test_build_caches_leave_no_trace(terrain):
     physics.build(b, terrain)
     physics.build(b, "rough")
     again = physics.build(a, terrain)
-    physics._geometry.cache_clear()
+    physics._geometry.clear()
     physics._terrain_spec.cache_clear()
     physics._ant_spec.cache_clear()
     fresh = physics.build(a, terrain)
@@ -167,6 +167,33 @@ def test_build_caches_leave_no_trace(terrain):
     # the geometry follows the noise scale (a key of its cache)
     noisy = physics.build(a, terrain, physics.AntSettings(reset_noise_scale=0.3))
     assert noisy.geometry.lowest < first.geometry.lowest
+
+
+@pytest.mark.parametrize("terrain", ["flat", "rough", "hills"])
+def test_build_is_a_compile_at_the_spawn_height(terrain):
+    """build compiles once, takes the spawn geometry from that model and moves the
+    torso to its spawn height in the compiled model: every field is what compiling
+    the body there gives, and the geometry is that of the body compiled alone."""
+    rng = np.random.default_rng(5)
+    path = physics.ant_xml_path()
+    t = physics.resolve_terrain(terrain)
+    physics._geometry.clear()
+    for m in [M.DEFAULT_MORPHOLOGY, *(M.DEFAULT_BOUNDS.sample(rng) for _ in range(4))]:
+        ant = physics.build(m, terrain)
+        alone = physics._ant_spec(path).copy()
+        M.apply_to_spec(alone, m)
+        geometry = physics.body_geometry(alone.compile(), physics.AntSettings().reset_noise_scale)
+        assert vars(ant.geometry) == vars(geometry)
+        spec = physics._terrain_spec(path, t).copy()
+        M.apply_to_spec(spec, m)
+        torso = physics._free_body(spec)
+        torso.pos = [*torso.pos[:2], ant.spawn_z]
+        there = spec.compile()
+        arrays = _model_arrays(ant.model)
+        for name, value in _model_arrays(there).items():
+            assert np.array_equal(value, arrays[name], equal_nan=True), name
+        for name in ("extent", "center", "meaninertia", "meanmass", "meansize"):
+            assert np.array_equal(getattr(there.stat, name), getattr(ant.model.stat, name)), name
 
 
 def test_height_field_surface_matches_terrain_data():

@@ -67,7 +67,6 @@ reset raises in MuJoCo; and invalid jobs (bad settings, ``max_steps < 1``, not
 from __future__ import annotations
 
 import ctypes
-from collections import OrderedDict
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any, Protocol, Sequence
@@ -82,6 +81,7 @@ from coevo import morphology as morph
 from coevo.evaluation import kernel
 from coevo.evaluation.pool import Job, default_threads, invalid_model_result, run_job
 from coevo.evaluation.rollout import EpisodeResult
+from coevo.lru import Lru
 
 DEFAULT_MAX_BATCH = 512
 """Most simulations in one ``Batch`` (a larger group is split)."""
@@ -119,40 +119,24 @@ class _Prepared:
     xml_file: str
 
 
-class _ModelCache:
+class _ModelCache(Lru):
     """Bounded LRU of ``physics.AntModel`` by (morphology bytes, ``TerrainData``,
-    settings, xml_file). ``TerrainData`` hashes by identity, and
-    ``make_terrain`` gives one object per canonical spec, so for spec strings the
-    key is the terrain's name."""
+    settings, xml_file), counting hits and misses. ``TerrainData`` hashes by
+    identity, and ``make_terrain`` gives one object per canonical spec, so for spec
+    strings the key is the terrain's name."""
 
     def __init__(self, size: int) -> None:
-        self.size = int(size)
-        self._d: OrderedDict[tuple, Any] = OrderedDict()
+        super().__init__(size)
         self.hits = 0
         self.misses = 0
 
     def get(self, key: tuple):
-        ant = self._d.get(key)
+        ant = super().get(key)
         if ant is None:
             self.misses += 1
         else:
-            self._d.move_to_end(key)
             self.hits += 1
         return ant
-
-    def put(self, key: tuple, ant: Any) -> None:
-        if self.size <= 0:
-            return
-        self._d[key] = ant
-        self._d.move_to_end(key)
-        while len(self._d) > self.size:
-            self._d.popitem(last=False)
-
-    def clear(self) -> None:
-        self._d.clear()
-
-    def __len__(self) -> int:
-        return len(self._d)
 
 
 class BatchEvaluator:

@@ -64,7 +64,7 @@ def _clear(ev: Any) -> None:
     from coevo import physics
 
     ev.close()
-    physics._geometry.cache_clear()
+    physics._geometry.clear()
 
 
 POLL_EVERY = 4
