@@ -72,8 +72,11 @@ def default_threads() -> int:
 
 
 def _init_worker() -> None:
-    # one thread of BLAS per worker: the parallelism is across processes
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    """One BLAS thread per worker: the parallelism is across processes. (numpy is
+    imported by then, so setting ``OMP_NUM_THREADS`` here would have no effect.)"""
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1, user_api="blas")
 
 
 class LocalEvaluator:
