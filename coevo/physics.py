@@ -268,15 +268,43 @@ def build(
 def _move_torso(model: mujoco.MjModel, z: float, data: mujoco.MjData | None = None) -> None:
     """Make ``model`` what compiling it with its free body at height ``z`` gives:
     that body's position, its free joint's ``qpos0`` and ``qpos_spring``, then
-    ``mj_setConst`` for what the compiler derives from them (statistics, inverse
-    weights; every field is tested equal to a fresh compile). It saves a compile
-    per body: the spawn height needs the body's geometry, which needs a model."""
+    ``mj_setConst`` for what the compiler derives from them (inverse weights and the
+    like) and ``_set_box`` for the two statistics only the compiler sets. Every
+    field is tested equal to a fresh compile. It saves a compile per body: the
+    spawn height needs the body's geometry, which needs a model."""
     j = _free_joint(model)
     a = int(model.jnt_qposadr[j])
     model.body_pos[model.jnt_bodyid[j], 2] = z
     model.qpos0[a + 2] = z
     model.qpos_spring[a + 2] = z
-    mujoco.mj_setConst(model, mujoco.MjData(model) if data is None else data)
+    data = mujoco.MjData(model) if data is None else data
+    mujoco.mj_setConst(model, data)
+    _set_box(model, data)
+
+
+def _set_box(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    """``stat.center`` and ``stat.extent`` as MuJoCo's compiler computes them
+    (``setStat``, which ``mj_setConst`` does not run): the box of the body frames
+    and centres of mass, joint anchors, sites, and geoms grown by their bounding
+    radius (a plane by a tenth of its larger half size, 0.01 if infinite; a height
+    field by a tenth of its largest size), at ``qpos0``. They only scale rendering;
+    the physics does not read them."""
+    data.qpos[:] = model.qpos0
+    mujoco.mj_kinematics(model, data)
+    r = np.where(model.geom_rbound > 0, model.geom_rbound, 0.0)
+    for g in np.flatnonzero(model.geom_rbound <= 0):
+        if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE:
+            half = model.geom_size[g, :2]
+            r[g] = max(half[0], half[1]) * 0.1 if (half[0] or half[1]) else 0.01
+        elif model.geom_type[g] == mujoco.mjtGeom.mjGEOM_HFIELD:
+            r[g] = model.hfield_size[model.geom_dataid[g]].max() * 0.1
+    points = np.concatenate([data.xpos[1:], data.xipos[1:], data.xanchor, data.site_xpos])
+    lo = np.minimum(points.min(axis=0), (data.geom_xpos - r[:, None]).min(axis=0))
+    hi = np.maximum(points.max(axis=0), (data.geom_xpos + r[:, None]).max(axis=0))
+    model.stat.center[:] = (lo + hi) * 0.5
+    if hi[0] > lo[0]:
+        model.stat.extent = max(1e-5, float((hi - lo).max()))
+    model.stat.extent = max(float(model.stat.extent), 2 * float(model.stat.meansize))
 
 
 # What ``build`` caches (each a pure function of its key; specs are copied before any edit):

@@ -169,21 +169,26 @@ def test_build_caches_leave_no_trace(terrain):
     assert noisy.geometry.lowest < first.geometry.lowest
 
 
-@pytest.mark.parametrize("terrain", ["flat", "rough", "hills"])
-def test_build_is_a_compile_at_the_spawn_height(terrain):
+@pytest.mark.parametrize("noise", [0.1, 0.3])
+@pytest.mark.parametrize("terrain", ["flat", "rough", "hills", "field"])
+def test_build_is_a_compile_at_the_spawn_height(terrain, noise):
     """build compiles once, takes the spawn geometry from that model and moves the
-    torso to its spawn height in the compiled model: every field is what compiling
-    the body there gives, and the geometry is that of the body compiled alone."""
+    torso to its spawn height in the compiled model: every field, statistics
+    included, is what compiling the body there gives, and the geometry is that of
+    the body compiled alone. (A noise of 0.3 spawns bodies high enough to grow
+    the model's bounding box, ``stat.extent``, on flat ground and small fields.)"""
     rng = np.random.default_rng(5)
     path = physics.ant_xml_path()
+    if terrain == "field":
+        terrain = TerrainData("field", "field", heights=rng.uniform(0, 0.7, (9, 13)), size_x=3.0, size_y=2.0)
     t = physics.resolve_terrain(terrain)
+    settings = physics.AntSettings(reset_noise_scale=noise)
     physics._geometry.clear()
-    for m in [M.DEFAULT_MORPHOLOGY, *(M.DEFAULT_BOUNDS.sample(rng) for _ in range(4))]:
-        ant = physics.build(m, terrain)
+    for m in [M.DEFAULT_MORPHOLOGY, *(M.DEFAULT_BOUNDS.sample(rng) for _ in range(6))]:
+        ant = physics.build(m, terrain, settings)
         alone = physics._ant_spec(path).copy()
         M.apply_to_spec(alone, m)
-        geometry = physics.body_geometry(alone.compile(), physics.AntSettings().reset_noise_scale)
-        assert vars(ant.geometry) == vars(geometry)
+        assert vars(ant.geometry) == vars(physics.body_geometry(alone.compile(), noise))
         spec = physics._terrain_spec(path, t).copy()
         M.apply_to_spec(spec, m)
         torso = physics._free_body(spec)
