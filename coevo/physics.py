@@ -256,11 +256,16 @@ def build(
         # the body's kinematics do not involve the ground: the same bits as the body compiled alone
         data = mujoco.MjData(model)
         geometry = _geometry.put(key, body_geometry(model, noise, data=data))
+    torso = _free_body(spec)
     if morph.is_default(m) and terrain.is_plane:
-        spawn_z = float(_free_body(spec).pos[2])  # ant.xml's 0.75: Ant-v5's spawn, kept for parity
+        spawn_z = float(torso.pos[2])  # ant.xml's 0.75: Ant-v5's spawn, kept for parity
     else:
         spawn_z = spawn_height(geometry, terrain, settings)
-        _move_torso(model, spawn_z, data)
+        if _movable(spec, model):
+            _move_torso(model, spawn_z, data)
+        else:  # a file whose compile depends on the spawn in ways _move_torso does not redo
+            torso.pos = [*torso.pos[:2], spawn_z]
+            model = spec.compile()
     z_range = healthy_z_range(settings, geometry.standing_height, _default_standing_height(path))
     return AntModel(model, m, terrain, settings, spawn_z, z_range, geometry)
 
@@ -269,9 +274,13 @@ def _move_torso(model: mujoco.MjModel, z: float, data: mujoco.MjData | None = No
     """Make ``model`` what compiling it with its free body at height ``z`` gives:
     that body's position, its free joint's ``qpos0`` and ``qpos_spring``, then
     ``mj_setConst`` for what the compiler derives from them (inverse weights and the
-    like) and ``_set_box`` for the two statistics only the compiler sets. Every
-    field is tested equal to a fresh compile. It saves a compile per body: the
-    spawn height needs the body's geometry, which needs a model."""
+    like) and ``_set_box`` for the bounding box, which only the compiler sets. Every
+    field is tested equal to a fresh compile, ``stat.meaninertia`` and
+    ``stat.meansize`` included: the compiler computes them from the mass matrix and
+    from distances within the body, so moving it changes them only by rounding, and
+    only at heights far beyond any terrain's (seen at 10^8 m; the physics does not read
+    them). It saves a compile per body: the spawn height needs the body's geometry,
+    which needs a model. Only for files ``_movable`` accepts."""
     j = _free_joint(model)
     a = int(model.jnt_qposadr[j])
     model.body_pos[model.jnt_bodyid[j], 2] = z
@@ -280,6 +289,21 @@ def _move_torso(model: mujoco.MjModel, z: float, data: mujoco.MjData | None = No
     data = mujoco.MjData(model) if data is None else data
     mujoco.mj_setConst(model, data)
     _set_box(model, data)
+
+
+def _movable(spec: mujoco.MjSpec, model: mujoco.MjModel) -> bool:
+    """Whether ``_move_torso`` gives what a compile at the new height would. Only
+    for files like ``ant.xml``: no keyframes (the compiler fills their ``qpos``
+    from ``qpos0``), no tendons (it measures unset spring lengths there), no
+    statistics of their own (``_set_box`` would replace them), and only plain
+    motors (fixed gain, no bias: no damping ratio, muscle or length range found by
+    simulating from ``qpos0``, unless ``lengthrange`` mode is "all")."""
+    own_stat = not np.isnan([spec.stat.extent, spec.stat.meaninertia, spec.stat.meanmass,
+                             spec.stat.meansize, spec.stat.center[0]]).all()
+    motors = bool(np.all((model.actuator_gaintype == mujoco.mjtGain.mjGAIN_FIXED)
+                         & (model.actuator_biastype == mujoco.mjtBias.mjBIAS_NONE)))
+    lengthrange = model.nu > 0 and int(spec.compiler.LRopt.mode) == int(mujoco.mjtLRMode.mjLRMODE_ALL)
+    return not (model.nkey or model.ntendon or own_stat or not motors or lengthrange)
 
 
 def _set_box(model: mujoco.MjModel, data: mujoco.MjData) -> None:

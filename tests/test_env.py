@@ -201,6 +201,31 @@ def test_build_is_a_compile_at_the_spawn_height(terrain, noise):
             assert np.array_equal(getattr(there.stat, name), getattr(ant.model.stat, name)), name
 
 
+@pytest.mark.parametrize("extra", [
+    '<keyframe><key name="home"/></keyframe>',  # its qpos is filled from qpos0
+    '<statistic extent="10" center="0 0 2"/>',  # the file's own statistics stay
+])
+def test_build_compiles_again_where_moving_the_torso_would_not_do(tmp_path, extra):
+    """A file whose compile depends on the spawn height in ways the move does not
+    redo is compiled at that height instead: still what compiling it there gives."""
+    text = open(physics.ant_xml_path()).read()
+    xml = tmp_path / "ant_variant.xml"
+    xml.write_text(text.replace("</mujoco>", f"{extra}</mujoco>"))
+    m = M.DEFAULT_BOUNDS.sample(np.random.default_rng(2))
+    ant = physics.build(m, "rough", xml_file=str(xml))
+    spec = physics._terrain_spec(str(xml), physics.resolve_terrain("rough")).copy()
+    M.apply_to_spec(spec, m)
+    torso = physics._free_body(spec)
+    torso.pos = [*torso.pos[:2], ant.spawn_z]
+    there = spec.compile()
+    assert ant.spawn_z != 0.75
+    arrays = _model_arrays(ant.model)
+    for name, value in _model_arrays(there).items():
+        assert np.array_equal(value, arrays[name], equal_nan=True), name
+    for name in ("extent", "center"):
+        assert np.array_equal(getattr(there.stat, name), getattr(ant.model.stat, name)), name
+
+
 def test_height_field_surface_matches_terrain_data():
     """Row i runs along y, column j along x, heights in metres (TerrainData conventions)."""
     rng = np.random.default_rng(3)
