@@ -169,6 +169,21 @@ def test_build_caches_leave_no_trace(terrain):
     assert noisy.geometry.lowest < first.geometry.lowest
 
 
+def _assert_compiled_there(ant, path, terrain, morphology):
+    """``ant.model`` is, field by field and in its statistics, what compiling the
+    body on ``terrain`` from the file ``path`` with its torso at ``ant.spawn_z`` gives."""
+    spec = physics._terrain_spec(path, terrain).copy()
+    M.apply_to_spec(spec, morphology)
+    torso = physics._free_body(spec)
+    torso.pos = [*torso.pos[:2], ant.spawn_z]
+    there = spec.compile()
+    arrays = _model_arrays(ant.model)
+    for name, value in _model_arrays(there).items():
+        assert np.array_equal(value, arrays[name], equal_nan=True), name
+    for name in ("extent", "center", "meaninertia", "meanmass", "meansize"):
+        assert np.array_equal(getattr(there.stat, name), getattr(ant.model.stat, name)), name
+
+
 @pytest.mark.parametrize("noise", [0.1, 0.3])
 @pytest.mark.parametrize("terrain", ["flat", "rough", "hills", "field"])
 def test_build_is_a_compile_at_the_spawn_height(terrain, noise):
@@ -189,16 +204,7 @@ def test_build_is_a_compile_at_the_spawn_height(terrain, noise):
         alone = physics._ant_spec(path).copy()
         M.apply_to_spec(alone, m)
         assert vars(ant.geometry) == vars(physics.body_geometry(alone.compile(), noise))
-        spec = physics._terrain_spec(path, t).copy()
-        M.apply_to_spec(spec, m)
-        torso = physics._free_body(spec)
-        torso.pos = [*torso.pos[:2], ant.spawn_z]
-        there = spec.compile()
-        arrays = _model_arrays(ant.model)
-        for name, value in _model_arrays(there).items():
-            assert np.array_equal(value, arrays[name], equal_nan=True), name
-        for name in ("extent", "center", "meaninertia", "meanmass", "meansize"):
-            assert np.array_equal(getattr(there.stat, name), getattr(ant.model.stat, name)), name
+        _assert_compiled_there(ant, path, t, m)
 
 
 @pytest.mark.parametrize("extra", [
@@ -213,17 +219,8 @@ def test_build_compiles_again_where_moving_the_torso_would_not_do(tmp_path, extr
     xml.write_text(text.replace("</mujoco>", f"{extra}</mujoco>"))
     m = M.DEFAULT_BOUNDS.sample(np.random.default_rng(2))
     ant = physics.build(m, "rough", xml_file=str(xml))
-    spec = physics._terrain_spec(str(xml), physics.resolve_terrain("rough")).copy()
-    M.apply_to_spec(spec, m)
-    torso = physics._free_body(spec)
-    torso.pos = [*torso.pos[:2], ant.spawn_z]
-    there = spec.compile()
     assert ant.spawn_z != 0.75
-    arrays = _model_arrays(ant.model)
-    for name, value in _model_arrays(there).items():
-        assert np.array_equal(value, arrays[name], equal_nan=True), name
-    for name in ("extent", "center"):
-        assert np.array_equal(getattr(there.stat, name), getattr(ant.model.stat, name)), name
+    _assert_compiled_there(ant, str(xml), physics.resolve_terrain("rough"), m)
 
 
 def test_height_field_surface_matches_terrain_data():
