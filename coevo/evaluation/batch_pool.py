@@ -15,7 +15,7 @@ the busiest for episodes; between two control steps that one gives away every
 other running episode (its ``MjData`` state row and bookkeeping, ``BatchEvaluator``'s
 ``Handoff``), and the idle worker builds their models and continues them, bit
 for bit (``_Map``). Measured (README, Speed): on the study's terminations on one
-terrain, warm, 0.92 of what the 2 cores delivered together against 0.79 without it.
+terrain, warm, 0.92 of what the 2 cores delivered together against 0.80 without it.
 
 Why processes and not the batch's own threads: a ``Batch`` on several threads
 steps in lockstep (every running simulation one control step, then the Python
