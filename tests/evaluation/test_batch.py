@@ -281,14 +281,21 @@ def test_episodes_handed_over_mid_episode_end_as_where_they_started(jobs, refere
 # ---------------------------------------------------------------- BatchPool: the batch backend's processes
 
 
+STEADY = {**STUDY, "stall_window": None, "flip_threshold": None}
+"""The study's reward without its terminations: every episode runs to its step limit."""
+
+
+def _random_job(rng, terrain, seed, env_kwargs, steps):
+    """A random body and brain (drawn in that order from ``rng``)."""
+    return Job(M.DEFAULT_BOUNDS.sample(rng), rng.normal(0, 0.1, 728), terrain, seed, env_kwargs, steps)
+
+
 @pytest.fixture(scope="module")
 def uneven(jobs, references):
     """Short episodes for worker 0 (even places), 600-step ones for worker 1: worker 0
     runs out of work long before worker 1 and takes episodes from it."""
     rng = np.random.default_rng(7)
-    steady = {**STUDY, "stall_window": None, "flip_threshold": None}
-    long = [Job(M.DEFAULT_BOUNDS.sample(rng), rng.normal(0, 0.1, 728), TERRAINS[k % 2], k, steady, 600)
-            for k in range(6)]
+    long = [_random_job(rng, TERRAINS[k % 2], k, STEADY, 600) for k in range(6)]
     out = [j for pair in zip(jobs[:6], long) for j in pair]
     want = [r for pair in zip(references[:6], [reference(j) for j in long]) for r in pair]
     return out, want
@@ -312,11 +319,9 @@ def test_a_busy_worker_that_cannot_give_yet_gives_from_a_later_batch(monkeypatch
     from coevo.evaluation import batch_pool
 
     rng = np.random.default_rng(8)
-    steady = {**STUDY, "stall_window": None, "flip_threshold": None}
-    short = [Job(M.DEFAULT_BOUNDS.sample(rng), rng.normal(0, 0.1, 728), "flat", k, steady, 10) for k in range(6)]
-    contacts = [Job(M.DEFAULT_BOUNDS.sample(rng), rng.normal(0, 0.1, 728), "flat", k,
-                    {**steady, "contact_cost_weight": 5e-4}, 300) for k in range(2)]
-    long = [Job(M.DEFAULT_BOUNDS.sample(rng), rng.normal(0, 0.1, 728), "flat", k, steady, 400) for k in range(4)]
+    short = [_random_job(rng, "flat", k, STEADY, 10) for k in range(6)]
+    contacts = [_random_job(rng, "flat", k, {**STEADY, "contact_cost_weight": 5e-4}, 300) for k in range(2)]
+    long = [_random_job(rng, "flat", k, STEADY, 400) for k in range(4)]
     jobs = [j for pair in zip(short, contacts + long) for j in pair]
     want = [reference(j) for j in jobs]
     moved: list[int] = []
