@@ -8,7 +8,6 @@ import signal
 import sys
 from pathlib import Path
 
-import mujoco
 import numpy as np
 import psutil
 import pytest
@@ -17,7 +16,7 @@ from coevo import morphology as M
 from coevo import physics
 from coevo.evaluation.batch import BatchEvaluator
 from coevo.evaluation.pool import Job, LocalEvaluator
-from coevo.evaluation.rollout import rollout
+from coevo.evaluation.rollout import EpisodeResult, rollout
 from coevo.terrains.base import TerrainData
 
 STUDY = {"terminate_when_unhealthy": False, "healthy_reward": 0.0, "contact_cost_weight": 0.0}
@@ -67,12 +66,40 @@ def jobs(tmp_path_factory) -> list[Job]:
     for k in range(3):
         kwargs = {**STUDY, "xml_file": gear}
         out.append(Job(M.DEFAULT_BOUNDS.sample(rng), rng.normal(0, 0.5, 728), TERRAINS[k], k, kwargs, 60))
-    # MuJoCo errors in some simulations of a call: a 14 KB arena overflows once enough contacts form
-    small = ant_xml_variant(tmp / "small.xml", OPTION, OPTION + '<size memory="14K"/>')
-    for k in range(4):
-        kwargs = {**STUDY, "xml_file": small}
-        out.append(Job(M.DEFAULT_BOUNDS.sample(rng), rng.normal(0, 0.5, 728), "flat", k, kwargs, 60))
+    # MuJoCo errors in some simulations of a call: an arena that overflows once enough contacts form
+    bodies = [(M.DEFAULT_BOUNDS.sample(rng), rng.normal(0, 0.5, 728)) for _ in range(4)]
+    out.extend(small_arena_jobs(tmp, bodies))
     return out
+
+
+def arena_jobs(xml: str, bodies, terrain: str = "flat", max_steps: int = 60) -> list[Job]:
+    return [Job(m, w, terrain, k, {**STUDY, "xml_file": xml}, max_steps) for k, (m, w) in enumerate(bodies)]
+
+
+ARENA_SIZES = range(2048, 65536, 512)
+"""Arena sizes (bytes) tried for ``<size memory=...>``. How much arena a step needs
+changes between MuJoCo releases (4.1.0 needs less than 4.0), so the tests look for the
+size that does what they need instead of fixing one."""
+
+
+def small_arena_jobs(tmp: Path, bodies) -> list[Job]:
+    """Jobs on the smallest arena where every body compiles and some, not all, of the
+    episodes end in a MuJoCo error mid-episode (or, failing that, all do at different steps)."""
+    fallback = None
+    for size in ARENA_SIZES:
+        xml = ant_xml_variant(tmp / f"small-{size}.xml", OPTION, OPTION + f'<size memory="{size}"/>')
+        jobs = arena_jobs(xml, bodies)
+        try:
+            refs = [reference(j) for j in jobs]
+        except ValueError:  # MuJoCo cannot compile the model in this arena yet
+            continue
+        erred = [r for r in refs if r.reason == "non_finite" and r.steps > 1]
+        if 0 < len(erred) < len(refs):
+            return jobs
+        if fallback is None and len({r.steps for r in erred}) > 1:
+            fallback = jobs
+    assert fallback is not None, "no arena size makes MuJoCo err mid-episode"
+    return fallback
 
 
 @pytest.fixture(scope="module")
@@ -132,7 +159,7 @@ def test_the_jobs_exercise_every_ending(jobs, references):
     assert any(r.reward_terms["reward_contact"] < 0 for r in contact)
     assert any(r.reward_terms["reward_survive"] > 0 for r in contact)
     # MuJoCo errors end only the simulations that raised: of the small-arena jobs, some erred, at different steps
-    small = [r for j, r in zip(jobs, references) if "small.xml" in str(j.env_kwargs.get("xml_file", ""))]
+    small = [r for j, r in zip(jobs, references) if "small-" in str(j.env_kwargs.get("xml_file", ""))]
     erred = [r for r in small if r.reason == "non_finite"]
     assert erred
     assert len(erred) < len(small) or len({r.steps for r in erred}) > 1
@@ -171,12 +198,42 @@ def test_errors_and_unsupported_settings_take_the_reference_path(tmp_path):
             reference(job)
         with BatchEvaluator(1) as ev, pytest.raises(ValueError):
             ev.map([job])
-    tiny_arena = ant_xml_variant(tmp_path / "tiny.xml", OPTION, OPTION + '<size memory="30K"/>')
-    job = Job(body, w, "rough:block_size=2,floor_height=0.4", 0, {**STUDY, "xml_file": tiny_arena}, 10)
-    with pytest.raises(mujoco.FatalError):
-        reference(job)
-    with BatchEvaluator(1) as ev, pytest.raises(mujoco.FatalError):
-        ev.map([job])
+
+
+def outcome(fn):
+    """What a call gives: its result, or the type of the error it raised."""
+    try:
+        return fn()
+    except Exception as exc:  # noqa: BLE001 - the type is the outcome compared
+        return type(exc)
+
+
+def test_arena_sizes_across_every_failure_agree_with_the_reference(tmp_path):
+    """Across arena sizes from too small to compile, through failing to reset or to
+    step, to enough: the batch gives what the reference path gives (``run_job``: the
+    rollout, a body MuJoCo cannot compile scoring -inf), or raises what it raises.
+    A batch simulation MuJoCo refuses to reset runs on the reference path."""
+    from coevo.evaluation.pool import INVALID_MODEL, run_job
+
+    rng = np.random.default_rng(0)
+    bodies = [(M.DEFAULT_BOUNDS.sample(rng), rng.normal(0, 0.2, 728))]
+    seen = set()
+    with BatchEvaluator(1) as ev:
+        for size in ARENA_SIZES[:: 4]:
+            xml = ant_xml_variant(tmp_path / f"arena-{size}.xml", OPTION, OPTION + f'<size memory="{size}"/>')
+            (job,) = arena_jobs(xml, bodies, "rough:block_size=2,floor_height=0.4", 20)
+            want = outcome(lambda: run_job(job))
+            before = ev.fallbacks
+            got = outcome(lambda: ev.map([job]))
+            assert got == ([want] if isinstance(want, EpisodeResult) else want), size
+            if not isinstance(want, EpisodeResult):  # the reference raised: MuJoCo refused the reset
+                assert ev.fallbacks == before + 1, size
+                seen.add("reset")
+            else:
+                seen.add({INVALID_MODEL: "compile", "non_finite": "step"}.get(want.reason, "runs"))
+            if seen >= {"compile", "step", "runs"} and size > 32768:
+                break
+    assert {"compile", "step", "runs"} <= seen, seen
 
 
 def test_empty_map_and_close():
