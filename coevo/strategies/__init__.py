@@ -7,6 +7,10 @@ Members (registry `OPTIMIZERS`, one module each):
   updated by a matrix exponential. The study's optimizer.
 - ``"cmaes"`` — `coevo.strategies.cmaes.CMAES`: pycma's CMA-ES behind the same
   interface, seeded reproducibly and quiet. The baseline.
+- ``"snes"`` — `coevo.strategies.snes.SNES`: separable NES (Schaul et al. 2011),
+  a step size per gene, O(dλ) per generation; made for high dimensions.
+
+xNES and SNES take ``mirrored = true`` for antithetic samples ±s.
 
 Every member subclasses `coevo.strategies.base.Optimizer`:
 
@@ -34,13 +38,15 @@ from pydantic import Field
 from coevo.registry import Registry
 from coevo.strategies.base import Optimizer, State, load_state, save_state
 from coevo.strategies.cmaes import CMAES, CMAESConfig
+from coevo.strategies.snes import SNES, SNESConfig
 from coevo.strategies.xnes import XNES, XNESConfig
 
 OPTIMIZERS: Registry[type[Optimizer]] = Registry("optimizer")
 OPTIMIZERS.register("xnes", XNES, "xNES: natural gradient on mean, step size and a full B (matrix exponential)")
 OPTIMIZERS.register("cmaes", CMAES, "CMA-ES from pycma, seeded reproducibly, quiet, no files")
+OPTIMIZERS.register("snes", SNES, "SNES: separable NES, a step size per gene (Schaul et al. 2011)")
 
-OptimizerConfig = Annotated[Union[XNESConfig, CMAESConfig], Field(discriminator="kind")]
+OptimizerConfig = Annotated[Union[XNESConfig, CMAESConfig, SNESConfig], Field(discriminator="kind")]
 """Any member's config, told apart by its ``kind``."""
 
 
@@ -68,7 +74,7 @@ def make_optimizer(
     return cls(x0, cls.Config(sigma0=sigma0, popsize=popsize, **options), seed=seed)
 
 
-def from_config(config: XNESConfig | CMAESConfig, x0: np.ndarray, *, seed) -> Optimizer:
+def from_config(config: XNESConfig | CMAESConfig | SNESConfig, x0: np.ndarray, *, seed) -> Optimizer:
     """Build the optimizer a config describes (its ``kind`` picks the member)."""
     return OPTIMIZERS.get(config.kind)(x0, config, seed=seed)
 
@@ -79,6 +85,6 @@ def from_state(state) -> Optimizer:
 
 
 __all__ = [
-    "CMAES", "CMAESConfig", "OPTIMIZERS", "Optimizer", "OptimizerConfig", "State", "XNES",
+    "CMAES", "CMAESConfig", "OPTIMIZERS", "Optimizer", "OptimizerConfig", "SNES", "SNESConfig", "State", "XNES",
     "XNESConfig", "from_config", "from_state", "load_state", "make_optimizer", "save_state",
 ]

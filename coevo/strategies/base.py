@@ -62,6 +62,26 @@ def nonfinite_as_worst(values: np.ndarray) -> np.ndarray:
     return v
 
 
+def standard_normal_samples(rng: np.random.Generator, popsize: int, dim: int, mirrored: bool) -> np.ndarray:
+    """``(popsize, dim)`` samples s_k ~ N(0, I). With ``mirrored`` (Brockhoff et al.
+    2010, "Mirrored sampling and sequential selection for evolution strategies"),
+    only popsize/2 are drawn and row 2j + 1 is −(row 2j): antithetic pairs, as in
+    OpenAI-ES and ARS; ``popsize`` must then be even."""
+    if not mirrored:
+        return rng.standard_normal((popsize, dim))
+    if popsize % 2:
+        raise ValueError(f"mirrored sampling needs an even popsize, got {popsize}")
+    half = rng.standard_normal((popsize // 2, dim))
+    out = np.empty((popsize, dim))
+    out[0::2], out[1::2] = half, -half
+    return out
+
+
+def mirrored_popsize(popsize: int, mirrored: bool) -> int:
+    """A default ``popsize`` made even for mirrored sampling (rounded up)."""
+    return popsize + (popsize % 2) if mirrored else popsize
+
+
 def rng_state_to_str(rng: np.random.Generator) -> str:
     """A numpy Generator's bit-generator state as a JSON string (big integers kept exact)."""
     return json.dumps(rng.bit_generator.state)

@@ -48,9 +48,11 @@ import math
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from coevo.strategies.base import Optimizer, State, rng_from_str, rng_state_to_str
+from coevo.strategies.base import (
+    Optimizer, State, mirrored_popsize, rng_from_str, rng_state_to_str, standard_normal_samples,
+)
 
 RENORMALISE_EVERY = 100
 """Generations between re-normalisations of ``B`` to ``det B = 1`` (an O(d³) LU)."""
@@ -74,6 +76,15 @@ class XNESConfig(BaseModel):
     tol_sigma: float = Field(
         1e-12, ge=0, description="stop() reports once σ < tol_sigma, genome units (0: never)"
     )
+    mirrored: bool = Field(
+        False, description="mirrored (antithetic) samples ±s (Brockhoff et al. 2010); the default λ is rounded up to even"
+    )
+
+    @model_validator(mode="after")
+    def _even(self) -> "XNESConfig":
+        if self.mirrored and self.popsize is not None and self.popsize % 2:
+            raise ValueError(f"mirrored sampling needs an even popsize (got {self.popsize})")
+        return self
 
 
 # -- the maths, as pure functions ------------------------------------------------------
@@ -187,7 +198,7 @@ class XNES(Optimizer):
         config = XNESConfig() if config is None else config
         x0 = np.array(x0, dtype=np.float64).reshape(-1)
         d = x0.shape[0]
-        super().__init__(d, config.popsize or default_popsize(d))
+        super().__init__(d, config.popsize or mirrored_popsize(default_popsize(d), config.mirrored))
         self.config = config
         self.eta_mu = float(config.eta_mu)
         self.eta_sigma = float(config.eta_sigma or default_learning_rate(d))
@@ -207,7 +218,7 @@ class XNES(Optimizer):
         return self._sigma
 
     def _ask(self) -> np.ndarray:
-        self._s = self._rng.standard_normal((self.popsize, self.dim))  # s_k ~ N(0, I)
+        self._s = standard_normal_samples(self._rng, self.popsize, self.dim, self.config.mirrored)  # s_k ~ N(0, I)
         return self._mean + self._sigma * (self._s @ self.B.T)  # z_k = μ + σ B s_k
 
     def _tell(self, solutions: np.ndarray, values: np.ndarray) -> None:

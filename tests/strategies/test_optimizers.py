@@ -48,7 +48,7 @@ def test_registry_holds_xnes_and_cmaes_with_descriptions():
     for entry in OPTIMIZERS.entries():
         assert issubclass(entry.member, Optimizer) and entry.member.kind == entry.name
         assert entry.description and "\n" not in entry.description
-    with pytest.raises(UnknownNameError, match="known: cmaes, xnes"):
+    with pytest.raises(UnknownNameError, match="known: cmaes, snes, xnes"):
         make_optimizer("nes", np.zeros(2), 1.0, seed=0)
 
 
