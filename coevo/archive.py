@@ -10,9 +10,12 @@ controller weights and genomes at full precision). Never pickle.
      "param_names": [...16 names...]}
 
 An entry: ``index``, ``phase``, ``generation``, ``score`` (the generalist score g:
-mean over V of return − penalty), ``scores`` (per environment), ``morphology``
+mean over V of return − penalty), ``scores`` (per environment), ``distances`` (the
+forward distance walked per validation environment, m), ``morphology``
 (decoded, by name, as simulated), ``penalty`` and the names of its arrays in the
-``.npz`` (``weights_<index>``, ``genome_<index>``).
+``.npz`` (``weights_<index>``, ``genome_<index>``; with observation normalisation
+also ``obs_mean_<index>``, ``obs_std_<index>``, already folded into the weights:
+``coevo.normalisation``).
 """
 
 from __future__ import annotations
@@ -42,14 +45,19 @@ class ArchiveEntry:
     weights: np.ndarray  # (728,)
     genome: np.ndarray  # (n_genes,) as the optimizer held it
     penalty: float = 0.0
+    distances: dict[str, float] = field(default_factory=dict)  # per validation environment, m (NaN: not simulated)
+    obs_mean: np.ndarray | None = None  # (27,) observation normalisation it ran with (folded into weights)
+    obs_std: np.ndarray | None = None  # (27,)
 
     def to_json(self, param_names: list[str]) -> dict[str, Any]:
-        return {
+        norm = {} if self.obs_mean is None else {"obs_mean": f"obs_mean_{self.index}", "obs_std": f"obs_std_{self.index}"}
+        return {**norm, 
             "index": self.index,
             "phase": self.phase,
             "generation": self.generation,
             "score": self.score,
             "scores": dict(self.scores),
+            "distances": dict(self.distances),
             "penalty": self.penalty,
             "morphology": {n: float(v) for n, v in zip(param_names, self.morphology)},
             "weights": f"weights_{self.index}",
@@ -104,6 +112,9 @@ class Archive:
             out[f"weights_{e.index}"] = np.asarray(e.weights, dtype=np.float64)
             out[f"genome_{e.index}"] = np.asarray(e.genome, dtype=np.float64)
             out[f"morphology_{e.index}"] = np.asarray(e.morphology, dtype=np.float64)
+            if e.obs_mean is not None:
+                out[f"obs_mean_{e.index}"] = np.asarray(e.obs_mean, dtype=np.float64)
+                out[f"obs_std_{e.index}"] = np.asarray(e.obs_std, dtype=np.float64)
         return out
 
     @classmethod
@@ -124,6 +135,9 @@ class Archive:
                     weights=np.array(arrays[d["weights"]]),
                     genome=np.array(arrays[d["genome"]]),
                     penalty=float(d.get("penalty", 0.0)),
+                    distances={k: float(v) for k, v in d.get("distances", {}).items()},
+                    obs_mean=np.array(arrays[d["obs_mean"]]) if "obs_mean" in d else None,
+                    obs_std=np.array(arrays[d["obs_std"]]) if "obs_std" in d else None,
                 )
             )
         parts = [Partition(int(p["phase"]), list(p["terrains"]), int(p["entry"])) for p in doc["partitions"]]

@@ -19,6 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from coevo.constraints import ConstraintConfig
 from coevo.encoders import EncoderConfig
 from coevo.morphology import MorphologyBounds
+from coevo.normalisation import ObsNormConfig
 from coevo.strategies import OptimizerConfig, XNESConfig
 
 
@@ -113,6 +114,9 @@ class TrainingConfig(_Model):
     validation_terrains: TerrainList | None = Field(None, description="Explicit validation terrains; overrides validation_suite.")
     validate_from: int = Field(0, ge=0, description="First generation that validates (study: 2500 of 5000).")
     validate_every: int = Field(1, ge=1, description="Validate every n generations from validate_from.")
+    envs_per_generation: int = Field(
+        1, ge=1, le=1000, description="Environments of E each individual is scored on per generation (mean return); study: 1."
+    )
     partition: PartitionConfig = Field(default_factory=PartitionConfig)
 
     @model_validator(mode="after")
@@ -138,6 +142,7 @@ class RunConfig(_Model):
     constraints: ConstraintConfig = Field(default_factory=lambda: _first(ConstraintConfig)())
     env: EnvConfig = Field(default_factory=EnvConfig)
     training: TrainingConfig = Field(default_factory=TrainingConfig)
+    obs_norm: ObsNormConfig = Field(default_factory=ObsNormConfig)
     checkpoint_every: int = Field(1, ge=1, description="Write the checkpoint every n generations.")
 
 

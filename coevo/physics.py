@@ -333,7 +333,7 @@ def _set_box(model: mujoco.MjModel, data: mujoco.MjData) -> None:
 
 # What ``build`` caches (each a pure function of its key; specs are copied before any edit):
 # parsing the file, a terrain's height field (its ``userdata`` assignment alone takes
-# ~15 ms for a 201 x 1551 field, a spec copy ~0.5 ms; ~1.3 MB each, 64 kept: more than
+# ~30 ms for an 801 x 801 field, a spec copy ~1 ms; ~2.6 MB each, 64 kept: more than
 # a suite's 49 environments) and a body's spawn geometry (50 kinematics passes, below).
 # The key's ``TerrainData`` hashes by identity.
 

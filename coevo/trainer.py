@@ -41,6 +41,7 @@ from coevo.config import RunConfig, dump_config
 from coevo.controller import N_PARAMS
 from coevo.evaluation.pool import Job, LocalEvaluator
 from coevo.morphology import PARAM_NAMES
+from coevo.normalisation import ObsStats, fold
 from coevo.schedules import SCHEDULES
 
 CONFIG_FILE = "config.yaml"
@@ -121,6 +122,25 @@ class TrainerState:
     wall_s: float = 0.0
     finished: bool = False
     stop_reason: str | None = None
+    obs_stats: dict | None = None  # ObsStats.to_json(): observation normalisation's running sums
+
+
+@dataclass
+class _Episodes:
+    """What ``Trainer._episodes`` ran: ``(n, k)`` returns (−inf: not finite) and
+    forward distances (NaN: not simulated), episodes, control steps, the results."""
+
+    returns: np.ndarray
+    distances: np.ndarray
+    n: int
+    steps: int
+    results: list
+
+
+def _nan_median(x: np.ndarray) -> float:
+    f = np.asarray(x, dtype=np.float64)
+    f = f[np.isfinite(f)]
+    return float(np.median(f)) if f.size else math.nan
 
 
 def _finite_or_none(x: float) -> float | None:
@@ -176,6 +196,7 @@ class Trainer:
         # validation seeds are fixed per environment, so g is comparable across generations
         self._val_seed = {name: int_seed(child_seed(self.root, _VALIDATION, k)) for k, name in enumerate(all_val)}
         self.state = TrainerState(train_envs=all_train, val_envs=all_val)
+        self.obs_stats = ObsStats()
         self.archive = Archive()
         self.optimizer = self._new_optimizer(0)
         self.evaluator = evaluator if evaluator is not None else LocalEvaluator(workers)
@@ -208,20 +229,29 @@ class Trainer:
         prepared = self.handler.prepare(morph, self.lower, self.upper, self.state.generation)
         return weights, prepared
 
-    def _episodes(self, weights: np.ndarray, morph: np.ndarray, simulate: np.ndarray, terrain_seeds: list[tuple[str, int]]):
-        """Returns ``(n, len(terrain_seeds))``, the number of episodes and control steps."""
+    def _episodes(self, weights: np.ndarray, morph: np.ndarray, simulate: np.ndarray,
+                  terrain_seeds: list[tuple[str, int]]) -> "_Episodes":
+        """The simulated individuals' episodes on each ``(terrain, seed)``."""
         jobs, where = [], []
         for i in np.flatnonzero(simulate):
             for j, (terrain, seed) in enumerate(terrain_seeds):
                 jobs.append(Job(morph[i], weights[i], terrain, seed, self.env_kwargs, self.episode_steps))
                 where.append((i, j))
         results = self.evaluator.map(jobs)
-        returns = np.zeros((len(weights), len(terrain_seeds)))
-        steps = 0
+        out = _Episodes(np.zeros((len(weights), len(terrain_seeds))), np.full((len(weights), len(terrain_seeds)), np.nan),
+                        len(jobs), 0, results)
         for (i, j), r in zip(where, results):
-            returns[i, j] = r.total_return if math.isfinite(r.total_return) else -np.inf
-            steps += r.steps
-        return returns, len(jobs), steps
+            out.returns[i, j] = r.total_return if math.isfinite(r.total_return) else -np.inf
+            out.distances[i, j] = r.distance if r.steps else np.nan
+            out.steps += r.steps
+        return out
+
+    def _obs_norm(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """This generation's frozen observation statistics ``(mean, std)``, or None when off."""
+        cfg = self.config.obs_norm
+        if not cfg.enabled:
+            return None
+        return self.obs_stats.mean_std(cfg.min_std)
 
     def step(self) -> dict[str, Any]:
         """Run one generation; return its metrics record.
@@ -236,25 +266,37 @@ class Trainer:
     def _step(self) -> dict[str, Any]:
         t0 = time.perf_counter()
         st, cfg = self.state, self.config
-        idx = self.schedule(
-            st.phase_generation, len(st.train_envs), seed=child_seed(self.root, _SCHEDULE, st.phase),
-            fixed_index=cfg.training.fixed_index,
-        )
-        env = st.train_envs[idx]
+        # k environments per generation: the schedule's picks for "generations" p·k .. p·k + k − 1
+        # (k = 1: the study's one environment of generation p)
+        k = cfg.training.envs_per_generation
+        envs = [
+            st.train_envs[self.schedule(
+                st.phase_generation * k + j, len(st.train_envs), seed=child_seed(self.root, _SCHEDULE, st.phase),
+                fixed_index=cfg.training.fixed_index,
+            )] for j in range(k)
+        ]
+        env = envs[0]
         genomes = np.array(self.optimizer.ask(), dtype=np.float64)
         weights, prep = self._decode(genomes)
         if getattr(prep, "repaired_morph", None) is not None:
             # the handler's write-back: the optimizer is told the repaired genomes
             genomes = np.concatenate([weights, self.encoder.encode(prep.repaired_morph)], axis=1)
-        seed = int_seed(child_seed(self.root, _EPISODES, st.generation))
-        rets, n_eval, n_steps = self._episodes(weights, prep.simulate_morph, prep.simulate, [(env, seed)])
-        returns = rets[:, 0]
+        norm = self._obs_norm()
+        if norm is not None:  # the controller that runs: the statistics folded into layer 1
+            weights = fold(weights, *norm)
+        seeds = [int_seed(child_seed(self.root, _EPISODES, st.generation))] + [
+            int_seed(child_seed(self.root, _EPISODES, st.generation, j)) for j in range(1, k)
+        ]
+        train = self._episodes(weights, prep.simulate_morph, prep.simulate, list(zip(envs, seeds)))
+        n_eval, n_steps = train.n, train.steps
+        returns = train.returns.mean(axis=1)  # k = 1: the one episode's return
         values = np.asarray(self.handler.objective(returns, prep), dtype=np.float64)
         self.optimizer.tell(genomes, values)
         scores = np.asarray(self.handler.score(returns, prep), dtype=np.float64)
         best = int(np.argmin(values))
 
         g = None
+        val_distance = np.nan
         added = False
         validating = st.generation >= cfg.training.validate_from and (
             (st.generation - cfg.training.validate_from) % cfg.training.validate_every == 0
@@ -263,10 +305,11 @@ class Trainer:
             vs = [(v, self._val_seed[v]) for v in st.val_envs]
             one = np.zeros(len(genomes), dtype=bool)
             one[best] = bool(prep.simulate[best])
-            vrets, ve, vsteps = self._episodes(weights, prep.simulate_morph, one, vs)
-            n_eval, n_steps = n_eval + ve, n_steps + vsteps
+            val = self._episodes(weights, prep.simulate_morph, one, vs)
+            n_eval, n_steps = n_eval + val.n, n_steps + val.steps
             # score each validation return as the handler scores a return (return − penalty)
-            per_env = np.asarray(self.handler.score(vrets[best], _repeat(prep, best, len(vs))), dtype=np.float64)
+            per_env = np.asarray(self.handler.score(val.returns[best], _repeat(prep, best, len(vs))), dtype=np.float64)
+            val_distance = _nan_median(val.distances[best])
             g = float(np.mean(per_env))
             if math.isfinite(g) and (st.best_g is None or g > st.best_g):
                 added = True
@@ -279,14 +322,20 @@ class Trainer:
                         generation=st.generation,
                         score=g,
                         scores={v: float(s) for v, s in zip(st.val_envs, per_env)},
+                        distances={v: float(d) for v, d in zip(st.val_envs, val.distances[best])},
                         morphology=np.array(prep.simulate_morph[best]),
                         weights=np.array(weights[best]),
                         genome=np.array(genomes[best]),
                         penalty=float(prep.penalty[best]),
+                        obs_mean=None if norm is None else norm[0].copy(),
+                        obs_std=None if norm is None else norm[1].copy(),
                     )
                 )
         if st.generation >= cfg.training.validate_from and not added:
             st.since_improvement += 1
+        if norm is not None:  # the next generation's statistics include this one's training episodes
+            for r in train.results:
+                self.obs_stats.add(r.steps, r.obs_sum, r.obs_sq)
 
         st.evaluations += n_eval
         st.env_steps += n_steps
@@ -294,11 +343,14 @@ class Trainer:
             "generation": st.generation,
             "phase": st.phase,
             "train_env": env,
+            **({"train_envs": envs} if k > 1 else {}),
             # statistics of the finite scores (−inf: not feasible under multiobjective,
             # or uncompilable); null when there are none
             **_stats(scores),
             "best_return": _finite_or_none(returns[best]),
+            "best_distance": _finite_or_none(float(np.nanmean(train.distances[best])) if prep.simulate[best] else np.nan),
             "generalist_score": g if g is not None and math.isfinite(g) else None,
+            "validation_distance": _finite_or_none(val_distance) if validating else None,
             "validated": validating,
             "archive_added": added,
             "archive_size": len(self.archive.phase_entries(st.phase)),
@@ -410,6 +462,7 @@ class Trainer:
 
     def save_checkpoint(self) -> None:
         """One ``.npz`` (no pickle), written to a temp file, fsynced and renamed."""
+        self.state.obs_stats = self.obs_stats.to_json() if self.config.obs_norm.enabled else None
         opt_state = self.optimizer.state_dict()
         arrays: dict[str, np.ndarray] = {}
         scalars: dict[str, Any] = {}
@@ -461,6 +514,8 @@ class Trainer:
             trainer.optimizer = from_state(opt_state)
             trainer.archive = Archive.from_parts(doc["archive"], arch_arrays)
             trainer.state = st
+            if st.obs_stats is not None:
+                trainer.obs_stats = ObsStats.from_json(st.obs_stats)
             if st.finished and trainer.budget_reason_unfinished() is None:
                 st.finished, st.stop_reason = False, None  # the budget was extended
         # metrics past the checkpoint belong to generations that will be re-run

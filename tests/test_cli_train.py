@@ -75,6 +75,32 @@ def test_evaluate_on_the_archive(tiny_run: Path):
     assert all(np.isfinite(r["score"]) for r in rows)
 
 
+def test_evaluate_reports_distances_and_replays_for_other_lengths(tiny_run: Path):
+    """Distance walked per episode and in the summary; --steps replays a longer episode
+    (the run's are 25 steps), whose first 25 steps are the run's episode."""
+    from coevo.evaluation.rollout import rollout
+    from coevo.trainer import child_seed, int_seed, load_run
+
+    args = ("evaluate", "--archive", str(tiny_run), "--terrain", "flat", "--json")
+    short = json.loads(coevo(*args).stdout)
+    long = json.loads(coevo(*args, "--steps", "60").stdout)
+    assert (short["steps"], long["steps"]) == (25, 60)
+    run = load_run(tiny_run, "last")
+    seed = int_seed(child_seed(np.random.SeedSequence(run.config.seed), 100, 0))
+    want = rollout(run.entry.morphology, run.entry.weights, "flat", seed=seed, env_kwargs=run.config.env.env_kwargs(),
+                   max_steps=60)
+    (row,) = long["groups"]["terrains"]["scores"]
+    assert row["distances"] == [want.distance] and row["steps"] == [want.steps] and row["reasons"] == [want.reason]
+    summary = long["groups"]["terrains"]["summary"]
+    assert summary["median_distance"] == want.distance and summary["reasons"] == {want.reason: 1}
+    assert summary["walks"] == float(want.distance >= 10)
+    assert short["groups"]["terrains"]["scores"][0]["steps"][0] <= 25
+    table = coevo("evaluate", "--archive", str(tiny_run), "--terrain", "flat", "--steps", "60").stdout
+    assert "distance" in table and "median" in table
+    bad = coevo("evaluate", "--archive", str(tiny_run), "--steps", "-3", check=False)
+    assert bad.returncode != 0 and "--steps" in bad.stderr and "Traceback" not in bad.stderr
+
+
 def test_evaluate_gives_the_reference_episodes_whatever_the_threads(tiny_run: Path):
     """coevo evaluate runs on the batched evaluator: its returns are the Gymnasium
     environment's (rollout) for the entry, seeds and settings, with 1 or 2 threads."""

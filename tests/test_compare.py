@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from clihelpers import coevo, write_tiny
@@ -35,6 +36,12 @@ def test_compare_json(two_runs):
         assert r["generations"] == 2 and r["evaluations"] == metrics[-1]["total_evaluations"]
         assert r["env_steps"] == sum(m["env_steps"] for m in metrics)
         assert (run / "evaluation-train.json").is_file() and (run / "evaluation-test.json").is_file()
+        cache = json.loads((run / "evaluation-test.json").read_text())["scores"]
+        dists = [d for c in cache.values() for d in c["distances"]]
+        assert test["median_distance"] == float(np.median(dists))  # one episode per terrain
+        assert test["by_type"]["hills"]["median_distance"] == float(np.median(
+            [c["distances"][0] for t, c in cache.items() if t.startswith("hills")]))
+        assert sum(test["reasons"].values()) == 36
     # a second call reads the cache: same numbers, nothing simulated
     again = json.loads(coevo("compare", *map(str, two_runs), "--json", "--no-evaluate").stdout)
     assert again["runs"] == rows

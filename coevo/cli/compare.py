@@ -13,7 +13,8 @@ from coevo.cli._errors import fail, require_mujoco, user_errors
 CACHE_NAME = "evaluation-{suite}.json"
 
 
-def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, workers: int, evaluate: bool) -> dict:
+def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, workers: int, evaluate: bool,
+                steps: int = 0) -> dict:
     """One run's row: the generalist's scores per suite (evaluated once, cached in the
     run directory as ``evaluation-<suite>.json``) and what the run spent."""
     from coevo.evaluation.suite import TerrainScore, summarise
@@ -46,10 +47,11 @@ def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, 
     for suite in suites:
         terrains = suite_terrains(suite)
         scores = evaluate_terrains(
-            chosen, terrains if evaluate else [], env_kwargs=cfg.env.env_kwargs(), episode_steps=cfg.env.episode_steps,
+            chosen, terrains if evaluate else [], env_kwargs=cfg.env.env_kwargs(), episode_steps=steps or cfg.env.episode_steps,
             seeds=seeds, workers=workers, cache_path=rdir / CACHE_NAME.format(suite=suite),
         )
-        have = [TerrainScore(t, scores[t]["returns"], scores[t]["score"]) for t in terrains if t in scores]
+        have = [TerrainScore(t, scores[t]["returns"], scores[t]["score"], scores[t]["distances"], scores[t]["steps"],
+                             scores[t]["reasons"]) for t in terrains if t in scores]
         row["suites"][suite] = summarise(have) if have else {"mean": float("nan"), "std": float("nan"), "n": 0, "by_type": {}}
         row["suites"][suite]["missing"] = len(terrains) - len(have)
     return row
@@ -60,6 +62,7 @@ def compare(
     suite: list[str] = typer.Option([], "--suite", help="train (interpolation) and/or test (extrapolation); default both."),
     entry: str = typer.Option("last", "--entry", help="Which archive entry of each run: last (the generalist), best, or N."),
     episodes: int = typer.Option(1, "--episodes", "-n", help="Episodes per environment."),
+    steps: int = typer.Option(0, "--steps", help="Control steps per episode (0: each run's env.episode_steps; the study's yardstick is 1000)."),
     workers: int = typer.Option(0, "--workers", "-w", help="Worker processes of the batched evaluator (0: one per core). Results do not depend on it."),
     no_evaluate: bool = typer.Option(False, "--no-evaluate", help="Only use cached evaluations."),
     as_json: bool = typer.Option(False, "--json", help="One JSON document."),
@@ -68,6 +71,8 @@ def compare(
     require_mujoco()
     if episodes < 1:
         raise fail(f"--episodes must be >= 1 (got {episodes})")
+    if not 0 <= steps <= 1_000_000:
+        raise fail(f"--steps must be 0 (each run's) or 1..1000000 (got {steps})")
     suites = list(suite) or ["train", "test"]
     with user_errors():
         from coevo.terrains import SUITES
@@ -77,7 +82,7 @@ def compare(
                 raise ValueError(f"--suite {s!r}: unknown; known: {', '.join(SUITES.names())}")
         rows = [
             run_summary(r, suites, entry=entry, episodes=episodes, workers=workers,
-                        evaluate=not no_evaluate)
+                        evaluate=not no_evaluate, steps=steps)
             for r in runs
         ]
     label = {"train": "interpolation", "test": "extrapolation"}
@@ -91,8 +96,10 @@ def compare(
     t = Table("run", "setup", *[f"{label.get(s, s)} ({s})" for s in suites],
               *[f"{s}: {k}" for s in suites for k in kinds], "generations", "episodes", "control steps")
 
-    def ms(d) -> str:
-        return "-" if not d or d.get("n", 0) == 0 else f"{d['mean']:.1f} ± {d['std']:.1f}"
+    def ms(d) -> str:  # score mean ± std, then the median distance walked
+        if not d or d.get("n", 0) == 0:
+            return "-"
+        return f"{d['mean']:.1f} ± {d['std']:.1f} · {d.get('median_distance', float('nan')):.1f} m"
 
     for r in rows:
         setup = f"{r['optimizer']}/{r['encoder']}/{r['constraints']}/{r['schedule']} seed {r['seed']}"
@@ -101,4 +108,6 @@ def compare(
             *[ms(r["suites"][s]["by_type"].get(k)) for s in suites for k in kinds],
             str(r["generations"]), f"{r['evaluations']:,}", f"{r['env_steps']:,}",
         )
-    Console(width=max(160, Console().width)).print(t)
+    c = Console(width=max(160, Console().width))
+    c.print(t)
+    c.print("each cell: score mean ± std over the environments · median distance walked (m)")

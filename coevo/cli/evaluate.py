@@ -16,6 +16,7 @@ def evaluate(
     suite: list[str] = typer.Option([], "--suite", help="Built-in suite: train (interpolation), test (extrapolation). Repeatable."),
     terrain: list[str] = typer.Option([], "--terrain", "-t", help="A terrain spec, e.g. rough:block_size=2,floor_height=0.4. Repeatable."),
     episodes: int = typer.Option(1, "--episodes", "-n", help="Episodes per environment (different reset seeds)."),
+    steps: int = typer.Option(0, "--steps", help="Control steps per episode (0: the run's env.episode_steps; the study's yardstick is 1000)."),
     workers: int = typer.Option(0, "--workers", "-w", help="Worker processes of the batched evaluator (0: one per core). Results do not depend on it."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document instead of tables."),
 ) -> None:
@@ -25,6 +26,8 @@ def evaluate(
         raise fail(f"--episodes must be >= 1 (got {episodes})")
     if workers < 0:
         raise fail(f"--workers must be >= 0 (got {workers})")
+    if not 0 <= steps <= 1_000_000:
+        raise fail(f"--steps must be 0 (the run's) or 1..1000000 (got {steps})")
     with user_errors():
         import numpy as np
 
@@ -51,7 +54,7 @@ def evaluate(
             results = {
                 g: score_entry(
                     chosen.morphology, chosen.weights, ts, env_kwargs=cfg.env.env_kwargs(),
-                    episode_steps=cfg.env.episode_steps, seeds=seeds, penalty=chosen.penalty, evaluator=ev,
+                    episode_steps=steps or cfg.env.episode_steps, seeds=seeds, penalty=chosen.penalty, evaluator=ev,
                 )
                 for g, ts in groups.items()
             }
@@ -63,6 +66,7 @@ def evaluate(
         "entry": {"index": chosen.index, "generation": chosen.generation, "score": chosen.score, "phase": chosen.phase,
                   "morphology": dict(zip(names, map(float, chosen.morphology)))},
         "episodes": episodes,
+        "steps": steps or cfg.env.episode_steps,
         "groups": {g: {"summary": summary[g], "scores": [s.to_json() for s in r]} for g, r in results.items()},
     }
     if "train" in summary and "test" in summary:
@@ -71,17 +75,24 @@ def evaluate(
     if as_json:
         typer.echo(json.dumps(doc, indent=1, allow_nan=True))
         return
+    from collections import Counter
+
     from rich.console import Console
     from rich.table import Table
+
+    from coevo.evaluation.suite import WALKS_M
 
     c = Console()
     c.print(f"archive entry {chosen.index} (generation {chosen.generation}, training score g = {chosen.score:.2f})")
     for g, r in results.items():
-        t = Table("terrain", "score", "std over episodes", title=f"{g}")
+        t = Table("terrain", "score", "std over episodes", "distance (m)", "speed (m/s)", "ended", title=f"{g}")
         for s in r:
-            t.add_row(s.terrain, f"{s.score:.2f}", f"{np.std(s.returns):.2f}")
+            ended = ", ".join(f"{k}×{v}" if v > 1 else k for k, v in Counter(s.reasons).items())
+            t.add_row(s.terrain, f"{s.score:.2f}", f"{np.std(s.returns):.2f}", f"{s.distance:.1f}", f"{s.speed:.2f}", ended)
         c.print(t)
         sm = summary[g]
-        c.print(f"{g}: mean {sm['mean']:.2f}  std {sm['std']:.2f}  over {sm['n']} environment(s)")
+        c.print(f"{g}: mean {sm['mean']:.2f}  std {sm['std']:.2f}  over {sm['n']} environment(s); distance median "
+                f"{sm['median_distance']:.1f} m, mean {sm['mean_distance']:.1f} m, ≥ {WALKS_M:g} m on "
+                f"{sm['walks']:.0%}; ended: " + ", ".join(f"{k} {v}" for k, v in sm["reasons"].items()))
     if "interpolation" in doc:
         c.print(f"[bold]interpolation (train) {doc['interpolation']:.2f}   extrapolation (test) {doc['extrapolation']:.2f}[/bold]")

@@ -410,6 +410,8 @@ class _Episodes:
         self.ctrl_cost = np.zeros(n)
         self.window = s.stall_window
         self.x_hist = np.zeros((n, (self.window or 0) + 1))  # ring buffer of x, x_t at step t mod (W + 1)
+        self.obs_sum = np.zeros((n, controller.N_OBS))  # the observations the controller was given, summed
+        self.obs_sq = np.zeros((n, controller.N_OBS))  # and their squares
 
     def start(self, seeds: Sequence[int]) -> None:
         """Reset every simulation as ``Env.reset(seed=seeds[i])`` does: seeding,
@@ -427,6 +429,7 @@ class _Episodes:
             self.ok[e.ids] = False
         self.active = self.ok.copy()
         self.final_x = self.qpos[:, 0].copy()
+        self.start_x = self.final_x.copy()
         self.x_before = self.x_after.copy()
         self.obs = physics.observation(self.qpos, self.qvel, None, s)
         self.x_hist[:, 0] = self.final_x
@@ -439,13 +442,14 @@ class _Episodes:
         self.b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
         n = self.n
         self.active = np.ones(n, dtype=bool)
-        self.final_x, self.x_before = np.empty(n), np.empty(n)
+        self.final_x, self.x_before, self.start_x = np.empty(n), np.empty(n), np.empty(n)
         self.obs = np.empty((n, controller.N_OBS))
         for i, st in enumerate(moved):
             self.b.state[i], self.b.warning[i] = st["state"], st["warning"]
             self.steps[i], self.total[i], self.terms[:, i] = st["steps"], st["total"], st["terms"]
-            self.final_x[i], self.x_before[i] = st["final_x"], st["x_before"]
+            self.final_x[i], self.x_before[i], self.start_x[i] = st["final_x"], st["x_before"], st["start_x"]
             self.x_hist[i], self.obs[i] = st["x_hist"], st["obs"]
+            self.obs_sum[i], self.obs_sq[i] = st["obs_sum"], st["obs_sq"]
 
     def give_away(self) -> list[tuple[int, dict]]:
         """Stop every other running episode with at least ``MIN_LEFT`` control steps
@@ -462,6 +466,7 @@ class _Episodes:
                 "state": self.b.state[i].copy(), "warning": self.b.warning[i].copy(), "steps": int(self.steps[i]),
                 "total": float(self.total[i]), "terms": self.terms[:, i].copy(), "final_x": float(self.final_x[i]),
                 "x_before": float(self.x_before[i]), "x_hist": self.x_hist[i].copy(), "obs": self.obs[i].copy(),
+                "start_x": float(self.start_x[i]), "obs_sum": self.obs_sum[i].copy(), "obs_sq": self.obs_sq[i].copy(),
             }))
         self.active[rows] = False
         self.moved[rows] = True
@@ -473,12 +478,16 @@ class _Episodes:
         f = physics.contact_forces(self.cfrc, s)
         return s.contact_cost_weight * np.sum(np.square(f).reshape(f.shape[0], -1), axis=1)
 
-    def act(self) -> None:
-        """One batched forward pass; the controls (and ctrl cost) of the running rows.
+    def act(self, ids: np.ndarray) -> None:
+        """One batched forward pass; the controls (and ctrl cost) of the running rows
+        ``ids``, whose observations are added to their sums.
 
         The pass runs over all n rows, ended ones too: cheaper than gathering the
         running ones, each row's result is the same bits, and an ended simulation
         is not stepped again, so its controls and ctrl cost are never used."""
+        seen = self.obs[ids]
+        self.obs_sum[ids] += seen
+        self.obs_sq[ids] += np.square(seen)
         a = controller.forward_unpacked(self.brain, self.obs)
         self.ctrl[:] = a
         # reward_terms's ctrl cost
@@ -537,7 +546,8 @@ class _Episodes:
                 continue
             terms = {k: float(self.terms[c, i]) for c, k in enumerate(_TERM_KEYS)}
             out.append(EpisodeResult(float(self.total[i]), int(self.steps[i]), kernel.REASONS[self.code[i]], terms,
-                                     float(self.final_x[i])))
+                                     float(self.final_x[i]), float(self.start_x[i]),
+                                     tuple(self.obs_sum[i].tolist()), tuple(self.obs_sq[i].tolist())))
         return out
 
 
@@ -601,6 +611,6 @@ def run_batch(
         if handoff is not None and handoff.asked():
             handoff.give([(tags[i], state) for i, state in ep.give_away()])
             ids = np.flatnonzero(ep.active)
-        ep.act()
+        ep.act(ids)
         ep.advance(ids, _step(b, ids, nstep))
     return ep.results()

@@ -52,7 +52,7 @@ def cache_key(digest: str, env_kwargs: Mapping[str, Any], episode_steps: int, se
 
 
 def load_cache(path: Path, key: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
-    """Cached ``{terrain: {"score", "returns"}}`` for ``key``; empty if the file is
+    """Cached ``{terrain: {"score", "returns", "distances", "steps", "reasons"}}`` for ``key``; empty if the file is
     missing, unreadable or for another entry or settings."""
     try:
         doc = json.loads(Path(path).read_text())
@@ -60,7 +60,7 @@ def load_cache(path: Path, key: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
         return {}
     if doc.get("format") != CACHE_FORMAT or doc.get("key") != dict(key):
         return {}
-    return {t: r for t, r in doc.get("scores", {}).items() if isinstance(r, dict) and "score" in r}
+    return {t: r for t, r in doc.get("scores", {}).items() if isinstance(r, dict) and "score" in r and "distances" in r}
 
 
 def save_cache(path: Path, key: Mapping[str, Any], scores: Mapping[str, Mapping[str, Any]]) -> None:
@@ -84,7 +84,8 @@ def evaluate_terrains(
     """Scores of ``entry`` on ``terrains``: cached ones from ``cache_path``, the rest
     evaluated (``score_entry`` on the batched evaluator, ``workers`` threads, 0: one
     per core) and added to the cache as they finish (a few terrains at a time).
-    Returns ``{terrain: {"score", "returns"}}`` for every cached or evaluated terrain."""
+    Returns ``{terrain: {"score", "returns", "distances", "steps", "reasons"}}`` (one entry per
+    episode in the lists) for every cached or evaluated terrain."""
     from coevo.evaluation.backends import make_evaluator
     from coevo.evaluation.suite import score_entry
 
@@ -103,7 +104,8 @@ def evaluate_terrains(
             part = todo[k : k + chunk]
             for s in score_entry(entry.morphology, entry.weights, part, env_kwargs=dict(env_kwargs),
                                  episode_steps=episode_steps, seeds=list(seeds), penalty=entry.penalty, evaluator=ev):
-                cached[s.terrain] = {"score": s.score, "returns": s.returns}
+                cached[s.terrain] = {"score": s.score, "returns": s.returns, "distances": s.distances,
+                                     "steps": s.steps, "reasons": s.reasons}
             save_cache(cache_path, key, cached)
             if progress is not None:
                 progress("evaluate", min(total, k + chunk), total)

@@ -17,7 +17,7 @@ Bad arguments (a non-physical morphology, an unknown terrain, wrong weight shape
 raise ValueError, naming the argument.
 
 Models are not cached here: building a body takes ~5 ms on the plane and ~10 ms
-on a 201 x 1551 height field (``physics.build`` caches the parsed file, each
+on an 801 x 801 height field (``physics.build`` caches the parsed file, each
 terrain's height field and each body's spawn geometry), against 0.5-0.8 s for a
 1000-step episode.
 """
@@ -30,6 +30,9 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 ENV_ID = "coevo/TerrainAnt-v0"
+
+CONTROL_DT = 0.05
+"""Seconds per control step: Ant-v5's timestep 0.01 × frame_skip 5."""
 
 
 @dataclass(frozen=True)
@@ -44,6 +47,11 @@ class EpisodeResult:
         reward_terms: each reward term (``reward_forward``, ``reward_ctrl``,
             ``reward_contact``, ``reward_survive``) summed over the episode.
         final_x: the torso's x position at the end, metres.
+        start_x: the torso's x position after the reset, metres.
+        obs_sum, obs_sq: per observation component (27), the sum and the sum of
+            squares of the observations the controller was given, one per step
+            (what observation normalisation's statistics are made of); empty for
+            an episode that was not simulated.
     """
 
     total_return: float
@@ -51,6 +59,19 @@ class EpisodeResult:
     reason: str
     reward_terms: dict[str, float] = field(default_factory=dict)
     final_x: float = 0.0
+    start_x: float = 0.0
+    obs_sum: tuple[float, ...] = ()
+    obs_sq: tuple[float, ...] = ()
+
+    @property
+    def distance(self) -> float:
+        """Forward distance walked: ``final_x - start_x``, metres."""
+        return self.final_x - self.start_x
+
+    @property
+    def speed(self) -> float:
+        """Mean forward speed over the episode, m/s (``dt`` = 0.05 s per control step)."""
+        return self.distance / (self.steps * CONTROL_DT) if self.steps else 0.0
 
 
 def rollout(
@@ -98,10 +119,14 @@ def rollout(
             on_step(env.unwrapped, None)
         total = 0.0
         terms = {k: 0.0 for k in physics.REWARD_TERMS}
-        final_x = float(info["x_position"])
+        final_x = start_x = float(info["x_position"])
+        obs_sum = np.zeros(controller.N_OBS)
+        obs_sq = np.zeros(controller.N_OBS)
         steps = 0
         reason = physics.TIME_LIMIT
         while True:
+            obs_sum += obs
+            obs_sq += np.square(obs)
             action = controller.forward_unpacked(brain, obs[None])[0]
             obs, reward, terminated, truncated, info = env.step(action)
             if on_step is not None:
@@ -118,4 +143,4 @@ def rollout(
                 break
     finally:
         env.close()
-    return EpisodeResult(total, steps, reason, terms, final_x)
+    return EpisodeResult(total, steps, reason, terms, final_x, start_x, tuple(obs_sum.tolist()), tuple(obs_sq.tolist()))

@@ -2,22 +2,46 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections import Counter
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from coevo.evaluation.pool import Job, LocalEvaluator
+from coevo.evaluation.rollout import CONTROL_DT
+
+
+WALKS_M = 10.0
+"""A distance (m) an episode must reach to count in ``summarise``'s ``walks`` share."""
 
 
 @dataclass
 class TerrainScore:
+    """One entry's episodes on one terrain: per episode its return, forward distance
+    (m, torso x at the end − x after the reset), steps and how it ended."""
+
     terrain: str
     returns: list[float]  # one per episode
     score: float  # mean return − the entry's penalty
+    distances: list[float] = field(default_factory=list)
+    steps: list[int] = field(default_factory=list)
+    reasons: list[str] = field(default_factory=list)
+
+    @property
+    def distance(self) -> float:
+        """Mean forward distance over the episodes, m."""
+        return float(np.mean(self.distances)) if self.distances else float("nan")
+
+    @property
+    def speed(self) -> float:
+        """Mean forward speed, m/s: the distances over the episodes' durations."""
+        t = sum(self.steps) * CONTROL_DT
+        return float(sum(self.distances) / t) if t else float("nan")
 
     def to_json(self) -> dict[str, Any]:
-        return {"terrain": self.terrain, "score": self.score, "returns": self.returns}
+        return {"terrain": self.terrain, "score": self.score, "returns": self.returns, "distance": self.distance,
+                "speed": self.speed, "distances": self.distances, "steps": self.steps, "reasons": self.reasons}
 
 
 def score_entry(
@@ -38,21 +62,41 @@ def score_entry(
     out = []
     k = 0
     for t in terrains:
-        rets = [float(r.total_return) for r in results[k : k + len(seeds)]]
+        rs = results[k : k + len(seeds)]
         k += len(seeds)
-        out.append(TerrainScore(t, rets, float(np.mean(rets)) - penalty))
+        rets = [float(r.total_return) for r in rs]
+        out.append(TerrainScore(t, rets, float(np.mean(rets)) - penalty, [float(r.distance) for r in rs],
+                                [int(r.steps) for r in rs], [r.reason for r in rs]))
     return out
 
 
 def summarise(scores: list[TerrainScore]) -> dict[str, Any]:
-    """Mean and std of the scores, overall and per terrain type (flat, rough, hills)."""
+    """Mean and std of the scores, overall and per terrain type (flat, rough, hills);
+    the median and mean distance, the share of environments whose mean distance is at
+    least ``WALKS_M`` and the episodes' termination reasons."""
     vals = np.array([s.score for s in scores])
-    by_kind: dict[str, list[float]] = {}
+    dist = np.array([s.distance for s in scores])
+    by_kind: dict[str, list[TerrainScore]] = {}
     for s in scores:
-        by_kind.setdefault(s.terrain.split(":")[0], []).append(s.score)
+        by_kind.setdefault(s.terrain.split(":")[0], []).append(s)
+    reasons = Counter(r for s in scores for r in s.reasons)
     return {
         "mean": float(vals.mean()) if len(vals) else float("nan"),
         "std": float(vals.std()) if len(vals) else float("nan"),
         "n": len(vals),
-        "by_type": {k: {"mean": float(np.mean(v)), "std": float(np.std(v)), "n": len(v)} for k, v in by_kind.items()},
+        **_distances(dist),
+        "reasons": dict(sorted(reasons.items())),
+        "by_type": {
+            k: {"mean": float(np.mean([s.score for s in v])), "std": float(np.std([s.score for s in v])), "n": len(v),
+                **_distances(np.array([s.distance for s in v]))}
+            for k, v in by_kind.items()
+        },
     }
+
+
+def _distances(dist: np.ndarray) -> dict[str, float]:
+    f = dist[np.isfinite(dist)]
+    if not f.size:
+        return {"median_distance": float("nan"), "mean_distance": float("nan"), "walks": float("nan")}
+    return {"median_distance": float(np.median(f)), "mean_distance": float(np.mean(f)),
+            "walks": float(np.mean(dist >= WALKS_M))}

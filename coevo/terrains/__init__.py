@@ -13,9 +13,9 @@ Members (``TERRAINS``):
   smoother), ``floor_height`` = elevation range in metres (``hills.py``).
 
 Every height field shares one grid (``common.py``): points 0.4 m apart over
-620 m x 80 m (half extents 310 x 40) centred on the spawn point, so an ant
-running 6 m/s along x for a whole 1000-step episode stays on it; leaving it
-sideways ends the episode at the edge (``TerrainData.contains``).
+320 m x 320 m centred on the spawn point, so an ant moving up to 3 m/s in any
+direction for a whole 1000-step episode stays on it; leaving it ends the
+episode at the edge (``TerrainData.contains``).
 
 Use a spec string (``"rough:block_size=2,floor_height=0.4"``), a config or a
 mapping with ``kind``; ``make_terrain`` builds (and caches) the data, whose

@@ -7,13 +7,14 @@ the same thing in every environment):
 - Points are ``CELL = 0.4`` m apart, the spacing of the study's rough field
   (750 columns over 300 m), so a rough block of one cell is the study's
   smallest obstacle.
-- Half extents ``SIZE_X = 310`` m, ``SIZE_Y = 40`` m, centred on the origin
-  where the ant spawns facing +x: an ant running 6 m/s along x for the whole
-  1000-step episode (50 s, 300 m) stays on the field with 10 m to spare, in
-  either direction. Sideways the field is as wide as Ant-v5's floor (±40 m); an
-  ant that leaves it ends its episode at the edge (``TerrainData.contains``).
-- ``NROW x NCOL = 201 x 1551`` points: 2.5 MB of float64 per terrain here,
-  1.25 MB of float32 inside a MuJoCo model.
+- Half extents ``SIZE_X = SIZE_Y = 160`` m, centred on the origin where the ant
+  spawns: an ant moving up to 3 m/s in any direction for a whole 1000-step
+  episode (50 s, 150 m) stays on the field with 10 m to spare, so a walker that
+  drifts sideways is not cut off. An ant that leaves it ends its episode at the
+  edge (``TerrainData.contains``).
+- ``NROW x NCOL = 801 x 801`` points: 5.1 MB of float64 per terrain here,
+  2.6 MB of float32 inside a MuJoCo model (``benchmarks/field.py`` measures
+  what a worker holding the 49-environment suite costs).
 """
 
 from __future__ import annotations
@@ -25,9 +26,9 @@ from coevo.terrains.base import TerrainData
 
 CELL = 0.4
 """Distance between neighbouring grid points, metres."""
-SIZE_X = 310.0
+SIZE_X = 160.0
 """Half extent of every height field along x, metres."""
-SIZE_Y = 40.0
+SIZE_Y = 160.0
 """Half extent of every height field along y, metres."""
 NCOL = round(2 * SIZE_X / CELL) + 1
 """Grid points along x (columns)."""

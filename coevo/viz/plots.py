@@ -319,7 +319,8 @@ def _fmt(v: float) -> str:
     return f"{v:.3g}" if abs(v) < 1000 else f"{v:.2e}"
 
 
-def scores_figure(suites: Sequence[SuiteScores], path: str | Path, *, title: str = "", dpi: int = 110) -> Path:
+def scores_figure(suites: Sequence[SuiteScores], path: str | Path, *, title: str = "", dpi: int = 110,
+                  label: str = "score (mean return − penalty)") -> Path:
     """Heatmaps of per-environment scores to ``path``: one row per terrain type
     (``rough``: block_size x floor_height, ``hills``: scale x floor_height), one
     column per suite, side by side; environments off the grids (``flat``) in a
@@ -400,7 +401,7 @@ def scores_figure(suites: Sequence[SuiteScores], path: str | Path, *, title: str
         for r in range(1, nrows):
             fig.add_subplot(gs[r, ncols - 1]).axis("off")
     if image is not None:
-        fig.colorbar(image, ax=fig.axes, shrink=0.8, label="score (mean return − penalty)")
+        fig.colorbar(image, ax=fig.axes, shrink=0.8, label=label)
     fig.suptitle(title or "score per environment (blank: no score; hatched: not in the suite)")
     return _save(fig, path, dpi)
 

@@ -49,7 +49,8 @@ from coevo.evaluation.cache import (  # noqa: F401  (re-exported for the report)
 
 CACHE_FILE = "evaluation.json"
 REPORT_FILE = "report.md"
-FIGURES = {"fitness": "fitness.png", "morphology": "morphology.png", "scores": "scores.png", "body": "body.png"}
+FIGURES = {"fitness": "fitness.png", "morphology": "morphology.png", "scores": "scores.png",
+           "distances": "distances.png", "body": "body.png"}
 SUITE_NAMES = ("train", "test")
 
 Progress = Callable[[str, int, int], None]
@@ -101,6 +102,7 @@ class Report:
     page: Path
     figures: dict[str, Path] = field(default_factory=dict)
     scores: dict[str, dict[str, float]] = field(default_factory=dict)  # suite -> terrain -> score
+    distances: dict[str, dict[str, float]] = field(default_factory=dict)  # suite -> terrain -> distance walked, m
     sources: dict[str, str] = field(default_factory=dict)  # terrain -> "validation" | "evaluated"
     notes: list[str] = field(default_factory=list)
     evaluated: int = 0
@@ -208,6 +210,15 @@ def build_report(
                     scores[s][t] = float(done[t]["score"])
                     rep.sources[t] = "evaluated"
         rep.scores = scores
+        # distances: the validation's where the score came from it, else the evaluation's (mean over episodes)
+        rep.distances = {s: {t: (chosen.distances[t] if rep.sources.get(t) == "validation" and t in chosen.distances
+                                 else float(np.mean(done[t]["distances"])) if t in done else float("nan"))
+                             for t in scores[s]} for s in SUITE_NAMES}
+        rep.figures["distances"] = plots.scores_figure(
+            [plots.score_grids(s, suites[s], rep.distances[s]) for s in SUITE_NAMES], out / FIGURES["distances"],
+            title=f"archive entry {chosen.index} (generation {chosen.generation}): forward distance walked per "
+                  "environment, m (blank: not known)", label="distance walked (m)",
+        )
         grids = [plots.score_grids(s, suites[s], scores[s]) for s in SUITE_NAMES]
         rep.figures["scores"] = plots.scores_figure(
             grids, out / FIGURES["scores"],
@@ -352,11 +363,19 @@ def _markdown(run_dir, cfg, records, arch, names, chosen, rep: Report, train_ter
                       "Train-suite cells come from the archive entry's validation scores (the run's V); the others "
                       f"from evaluation (`coevo evaluate`'s seeds, {episodes} episode(s) each, cached in "
                       f"`{CACHE_FILE}`). Blank: no score.", ""]
-            lines += ["| environment | suite | score | from |", "|---|---|---:|---|"]
+            lines += ["## Distance walked per environment", "",
+                      f"![distance walked per environment]({FIGURES['distances']})", ""]
+            for s in SUITE_NAMES:
+                d = np.array([v for v in rep.distances.get(s, {}).values() if np.isfinite(v)])
+                if d.size:
+                    lines.append(f"- {s} suite: median {np.median(d):.1f} m, mean {d.mean():.1f} m, ≥ 10 m on "
+                                 f"{np.mean(d >= 10):.0%} of {d.size} environments")
+            lines += ["", "| environment | suite | score | distance (m) | from |", "|---|---|---:|---:|---|"]
             for s in SUITE_NAMES:
                 for t in suites[s]:
                     if t in rep.scores.get(s, {}):
-                        lines.append(f"| `{t}` | {s} | {_num(rep.scores[s][t])} | {rep.sources.get(t, '')} |")
+                        lines.append(f"| `{t}` | {s} | {_num(rep.scores[s][t])} | "
+                                     f"{_num(rep.distances.get(s, {}).get(t, float('nan')), '.1f')} | {rep.sources.get(t, '')} |")
             other = [t for t in chosen.scores if all(t not in suites[s] for s in SUITE_NAMES)]
             for t in other:
                 lines.append(f"| `{t}` | (validation only) | {_num(chosen.scores[t])} | validation |")

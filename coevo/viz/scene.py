@@ -9,7 +9,7 @@ picture:
   ``UPPER_RGBA``, every lower leg (``*_ankle_geom``) ``LOWER_RGBA`` (their
   texture material is dropped, which would hide ``geom_rgba``);
 - a height field is cropped to a window around the recorded path (the study's
-  field is 620 m x 80 m, 620 000 triangles, which software OpenGL draws at a few
+  field is 320 m x 320 m, 1.3 million triangles, which software OpenGL draws at a few
   frames per second; a window of a few tens of metres keeps the same ground
   where the ant goes, point for point, at a fraction of the cost);
 - the ground's checker squares are grey-green instead of black (``DARK_SQUARE``:

@@ -219,7 +219,7 @@ def test_arena_sizes_across_every_failure_agree_with_the_reference(tmp_path):
     bodies = [(M.DEFAULT_BOUNDS.sample(rng), rng.normal(0, 0.2, 728))]
     seen = set()
     with BatchEvaluator(1) as ev:
-        for size in ARENA_SIZES[:: 4]:
+        for size in (int(2048 * 1.25**k) for k in range(40)):  # 2 KB to 12 MB
             xml = ant_xml_variant(tmp_path / f"arena-{size}.xml", OPTION, OPTION + f'<size memory="{size}"/>')
             (job,) = arena_jobs(xml, bodies, "rough:block_size=2,floor_height=0.4", 20)
             want = outcome(lambda: run_job(job))
@@ -231,9 +231,10 @@ def test_arena_sizes_across_every_failure_agree_with_the_reference(tmp_path):
                 seen.add("reset")
             else:
                 seen.add({INVALID_MODEL: "compile", "non_finite": "step"}.get(want.reason, "runs"))
-            if seen >= {"compile", "step", "runs"} and size > 32768:
+            if "runs" in seen:
                 break
-    assert {"compile", "step", "runs"} <= seen, seen
+    # between too small to compile and enough, MuJoCo failed a reset (4.0) or a step (4.1)
+    assert {"compile", "runs"} <= seen and seen & {"reset", "step"}, seen
 
 
 def test_empty_map_and_close():
@@ -255,11 +256,11 @@ TINY = {
 }
 
 
-def run_trainer(run_dir: Path, evaluator) -> tuple[list[dict], dict, dict]:
+def run_trainer(run_dir: Path, evaluator, base: dict = TINY) -> tuple[list[dict], dict, dict]:
     from coevo.config import load_config
     from coevo.trainer import Trainer
 
-    trainer = Trainer(load_config(base=TINY), run_dir, evaluator=evaluator)
+    trainer = Trainer(load_config(base=base), run_dir, evaluator=evaluator)
     trainer.start()
     trainer.run()
     recs = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
@@ -271,13 +272,19 @@ def run_trainer(run_dir: Path, evaluator) -> tuple[list[dict], dict, dict]:
     return recs, doc, arrays
 
 
+# the learning options: observation statistics summed by each backend, SNES, k environments
+LEARNING = {**TINY, "optimizer": {"kind": "snes", "sigma0": 0.05, "popsize": 6, "mirrored": True},
+            "obs_norm": {"enabled": True}, "training": {**TINY["training"], "envs_per_generation": 2}}
+
+
+@pytest.mark.parametrize("base", [TINY, LEARNING], ids=["study", "learning-options"])
 @pytest.mark.parametrize("backend", ["batch", "batch-threads"])
-def test_trainer_with_the_batch_evaluator_matches_the_local_one(tmp_path, backend):
+def test_trainer_with_the_batch_evaluator_matches_the_local_one(tmp_path, backend, base):
     from coevo.evaluation.backends import make_evaluator
 
-    local = run_trainer(tmp_path / "local", LocalEvaluator(1))
+    local = run_trainer(tmp_path / "local", LocalEvaluator(1), base)
     with make_evaluator(backend, 2) as ev:
-        batched = run_trainer(tmp_path / "batch", ev)
+        batched = run_trainer(tmp_path / "batch", ev, base)
     assert len(local[0]) == 3 and local[0][-1]["env_steps"] > 0
     assert local[0] == batched[0]
     assert local[1] == batched[1] and local[1]["entries"]

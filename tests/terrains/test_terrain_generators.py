@@ -39,7 +39,7 @@ def test_different_seed_different_heights(kind):
 @pytest.mark.parametrize("floor_height", [0.1, 0.7, 3.8])
 def test_shape_size_and_exact_range(kind, floor_height):
     data = TERRAINS.get(kind)(**{**FIELDS[kind], "floor_height": floor_height}, seed=2)
-    assert data.heights.shape == (NROW, NCOL) == (201, 1551)
+    assert data.heights.shape == (NROW, NCOL) == (801, 801)
     assert data.heights.dtype == np.float64
     assert data.heights.min() == 0.0
     assert data.heights.max() == floor_height  # exactly, not approximately
@@ -58,12 +58,14 @@ def test_grid_spacing_is_the_documented_cell():
     assert 0.0 in grid_x() and 0.0 in grid_y()  # a grid point under the spawn
 
 
-def test_field_holds_a_six_metre_per_second_episode():
-    """6 m/s x 1000 steps x 0.05 s = 300 m along x, plus room for the legs."""
-    travel = 6.0 * 1000 * 5 * 0.01
+@pytest.mark.parametrize("angle", np.linspace(0, 2 * np.pi, 16, endpoint=False))
+def test_field_holds_a_three_metre_per_second_episode_in_any_direction(angle):
+    """3 m/s x 1000 steps x 0.05 s = 150 m in any direction, plus room for the legs."""
+    travel = 3.0 * 1000 * 5 * 0.01
     data = make_terrain("hills:scale=10,floor_height=2.4")
     reach = 0.25 + 0.2 + 1.5 + 1.5  # torso radius, hip segment, longest legs
-    assert data.contains(travel + reach, 0.0) and data.contains(-(travel + reach), 0.0)
+    x, y = (travel + reach) * np.cos(angle), (travel + reach) * np.sin(angle)
+    assert data.contains(x, y)
     assert not data.contains(SIZE_X + 0.01, 0.0)
     assert not data.contains(0.0, -SIZE_Y - 0.01)
     assert data.contains(np.array([0.0, 400.0]), np.array([0.0, 0.0])).tolist() == [True, False]
@@ -182,8 +184,8 @@ def test_terrain_data_is_frozen():
 # The benchmark's environments must not drift: a change of generator code or of
 # numpy's random streams changes these digests, and so every published score.
 GOLDEN = {
-    "rough:block_size=3,floor_height=0.7,seed=0": "e5a6ae860b760a7d",
-    "hills:floor_height=3.4,scale=15,seed=0": "9198266d6d95a6d8",
+    "rough:block_size=3,floor_height=0.7,seed=0": "591223c47b833184",
+    "hills:floor_height=3.4,scale=15,seed=0": "7dbe71af4e9a99ed",
 }
 
 

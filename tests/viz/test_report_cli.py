@@ -10,7 +10,7 @@ import pytest
 
 from vizhelpers import coevo, pixel_std
 
-FIGURES = ("fitness.png", "morphology.png", "scores.png", "body.png")
+FIGURES = ("fitness.png", "morphology.png", "scores.png", "distances.png", "body.png")
 
 
 @pytest.fixture(scope="module")
@@ -37,8 +37,9 @@ def test_train_scores_are_the_archive_entry_scores(report_dir, tiny_run):
     doc = json.loads((tiny_run / "archive.json").read_text())
     last = doc["entries"][-1]
     page = (report_dir / "report.md").read_text()
-    for terrain, score in last["scores"].items():
-        assert f"| `{terrain}` | train | {score:.2f} | validation |" in page
+    for terrain, score in last["scores"].items():  # with the distances the validation walked
+        assert f"| `{terrain}` | train | {score:.2f} | {last['distances'][terrain]:.1f} | validation |" in page
+    assert "## Distance walked per environment" in page and "train suite: median" in page
 
 
 def test_evaluation_is_cached_and_agrees_with_coevo_evaluate(report_dir, tiny_run):
@@ -49,6 +50,7 @@ def test_evaluation_is_cached_and_agrees_with_coevo_evaluate(report_dir, tiny_ru
     ev = json.loads(coevo("evaluate", "--archive", str(tiny_run), *args, "--json", "--workers", "1").stdout)
     for s in ev["groups"]["terrains"]["scores"]:
         assert scores[s["terrain"]]["score"] == s["score"]
+        assert scores[s["terrain"]]["distances"] == s["distances"]
     # a second report reuses the cache and evaluates only what is new
     p = coevo("report", str(tiny_run), "--out", str(report_dir), "--max-envs", "1", "--workers", "1", "-q")
     assert "1 environment(s) evaluated" in p.stdout

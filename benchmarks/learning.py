@@ -1,0 +1,124 @@
+"""How far the generalists of several recipes walk, at the same control-step budget.
+
+    python benchmarks/learning.py --recipe walker=examples/walker.toml@1.5e6 \\
+        --recipe quickstart=examples/quickstart.toml@5e5 --seeds 0 1 2 \\
+        --milestones 2.5e5 5e5 1e6 1.5e6 --out runs/learning [--parallel 2]
+
+Each (recipe, seed) is a normal ``coevo train`` run (``--workers 1``, ``--parallel``
+of them at once) with ``budget.env_steps`` set to the recipe's budget (``NAME=CONFIG@STEPS``, else
+``--budget``) and no generation limit, in ``OUT/<recipe>-s<seed>``; a run already there is resumed, a finished one
+kept. Then, at each milestone, the generalist the run had at that many control
+steps (the last archive entry added by then) is replayed on the 36 test terrains
+for ``--steps`` (1000: the study's yardstick) control steps with the run's env
+settings (``coevo evaluate --suite test``), and the median distance over the
+terrains is reported: per run, and per recipe the median over seeds. Prints a
+table, writes ``OUT/learning.json`` and ``OUT/learning.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+COEVO = [sys.executable, "-m", "coevo.cli"]
+
+
+def train(recipe: str, config: str, seed: int, budget: int, out: Path) -> Path:
+    run = out / f"{recipe}-s{seed}"
+    if (run / "checkpoint.npz").is_file():
+        cmd = [*COEVO, "train", "--resume", str(run), "--workers", "1"]
+    else:
+        cmd = [*COEVO, "train", "-c", config, "--seed", str(seed), "--set", f"budget.env_steps={budget}",
+               "--set", "budget.generations=null", "--out", str(run), "--workers", "1"]
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    return run
+
+
+def entry_at(run: Path, steps: float) -> int | None:
+    """Index of the last archive entry added within ``steps`` control steps."""
+    total = {}
+    for line in (run / "metrics.jsonl").read_text().splitlines():
+        rec = json.loads(line)
+        total[rec["generation"]] = rec["total_env_steps"]
+    doc = json.loads((run / "archive.json").read_text())
+    ok = [e["index"] for e in doc["entries"] if total.get(e["generation"], np.inf) <= steps]
+    return ok[-1] if ok else None
+
+
+def distance(run: Path, entry: int, steps: int) -> dict:
+    out = subprocess.run([*COEVO, "evaluate", "--archive", str(run), "--entry", str(entry), "--suite", "test",
+                          "--steps", str(steps), "--json"], check=True, capture_output=True, text=True).stdout
+    s = json.loads(out)["groups"]["test"]["summary"]
+    return {"median_distance": s["median_distance"], "mean_distance": s["mean_distance"], "walks": s["walks"],
+            "reasons": s["reasons"]}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--recipe", action="append", required=True, help="NAME=CONFIG.toml[@BUDGET] (repeatable)")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--budget", type=float, default=2e6, help="control steps per run")
+    ap.add_argument("--milestones", type=float, nargs="+", default=[5e5, 1e6, 2e6])
+    ap.add_argument("--steps", type=int, default=1000, help="control steps of each test episode")
+    ap.add_argument("--parallel", type=int, default=2)
+    ap.add_argument("--out", type=Path, default=Path("runs/learning"))
+    args = ap.parse_args()
+    recipes, budgets = {}, {}
+    for r in args.recipe:
+        name, _, spec = r.partition("=")
+        cfg, _, budget = spec.partition("@")
+        recipes[name], budgets[name] = cfg, int(float(budget or args.budget))
+    args.out.mkdir(parents=True, exist_ok=True)
+    # the largest budgets first, so that the longest runs start together
+    todo = sorted(((name, cfg, seed) for name, cfg in recipes.items() for seed in args.seeds),
+                  key=lambda t: -budgets[t[0]])
+    with ThreadPoolExecutor(args.parallel) as pool:
+        runs = list(pool.map(lambda t: train(*t, budgets[t[0]], args.out), todo))
+    table: dict[str, dict[str, dict]] = {}
+    for (name, _, seed), run in zip(todo, runs):
+        for m in args.milestones:
+            k = entry_at(run, m) if m <= budgets[name] else None
+            row = distance(run, k, args.steps) if k is not None else {"median_distance": float("nan")}
+            table.setdefault(name, {}).setdefault(f"{m:g}", {})[str(seed)] = {"entry": k, **row}
+    (args.out / "learning.json").write_text(json.dumps({"budgets": budgets, "steps": args.steps, "recipes": recipes,
+                                                        "results": table}, indent=1, allow_nan=True))
+    print(f"median distance on the 36 test terrains, {args.steps}-step episodes (m): per seed; median over seeds")
+    print("recipe".ljust(14) + "".join(f"{m:>26g}" for m in args.milestones))
+    for name, by_m in table.items():
+        cells = []
+        for m in args.milestones:
+            d = [by_m[f"{m:g}"][str(s)]["median_distance"] for s in args.seeds]
+            cells.append(f"{' / '.join(f'{x:.1f}' for x in d)} ({np.nanmedian(d):.1f})".rjust(26))
+        print(name.ljust(14) + "".join(cells))
+    plot(table, args)
+
+
+def plot(table: dict, args) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for name, by_m in table.items():
+        ms = np.array(args.milestones)
+        d = np.array([[by_m[f"{m:g}"][str(s)]["median_distance"] for s in args.seeds] for m in ms])
+        line, = ax.plot(ms, np.nanmedian(d, axis=1), marker="o", label=name)
+        for j in range(d.shape[1]):
+            ax.scatter(ms, d[:, j], color=line.get_color(), alpha=0.4, s=12)
+    ax.set_xlabel("control steps")
+    ax.set_ylabel(f"median distance on the test suite, m ({args.steps} steps)")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(args.out / "learning.png", dpi=120)
+
+
+if __name__ == "__main__":
+    main()
