@@ -21,6 +21,7 @@ also ``obs_mean_<index>``, ``obs_std_<index>``, already folded into the weights:
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from dataclasses import dataclass, field
@@ -57,7 +58,7 @@ class ArchiveEntry:
             "generation": self.generation,
             "score": self.score,
             "scores": dict(self.scores),
-            "distances": dict(self.distances),
+            "distances": {k: (float(v) if np.isfinite(v) else None) for k, v in self.distances.items()},
             "penalty": self.penalty,
             "morphology": {n: float(v) for n, v in zip(param_names, self.morphology)},
             "weights": f"weights_{self.index}",
@@ -135,7 +136,7 @@ class Archive:
                     weights=np.array(arrays[d["weights"]]),
                     genome=np.array(arrays[d["genome"]]),
                     penalty=float(d.get("penalty", 0.0)),
-                    distances={k: float(v) for k, v in d.get("distances", {}).items()},
+                    distances={k: (math.nan if v is None else float(v)) for k, v in d.get("distances", {}).items()},
                     obs_mean=np.array(arrays[d["obs_mean"]]) if "obs_mean" in d else None,
                     obs_std=np.array(arrays[d["obs_std"]]) if "obs_std" in d else None,
                 )

@@ -8,8 +8,9 @@ harder MuJoCo tasks, Ant among them).
 
 The statistics are frozen inside each generation, so every individual of a
 generation, and the validation of its best, sees the same ones; they are updated
-after the generation from the episodes' sums (``EpisodeResult.obs_sum``,
-``obs_sq``). A normalised layer is a layer: ``W (obs − m)/s + b = (W/s) obs +
+after the generation from the training episodes' sums (``EpisodeResult.obs_sum``,
+``obs_sq``), leaving out episodes that blew up (``non_finite``: the states before a
+blow-up can be huge, and the statistics never forget). A normalised layer is a layer: ``W (obs − m)/s + b = (W/s) obs +
 (b − (W/s) m)``, so the trainer `fold`\\ s the statistics into the first layer's
 weights and every evaluation backend runs the normalised controller unchanged.
 An archive entry stores the folded weights it was evaluated with (``weights``;
@@ -50,8 +51,9 @@ class ObsStats:
     squares: np.ndarray = field(default_factory=lambda: np.zeros(N_OBS))
 
     def add(self, steps: int, obs_sum, obs_sq) -> None:
-        """Add one episode's sums (``steps`` observations); an empty one adds nothing."""
-        if steps and len(obs_sum):
+        """Add one episode's sums (``steps`` observations); an empty one, or one with a
+        non-finite or overflowing sum, adds nothing."""
+        if steps and len(obs_sum) and np.isfinite(obs_sum).all() and np.isfinite(obs_sq).all():
             self.count += int(steps)
             self.total = self.total + np.asarray(obs_sum, dtype=np.float64)
             self.squares = self.squares + np.asarray(obs_sq, dtype=np.float64)

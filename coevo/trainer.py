@@ -137,6 +137,12 @@ class _Episodes:
     results: list
 
 
+def _nan_mean(x: np.ndarray) -> float:
+    f = np.asarray(x, dtype=np.float64)
+    f = f[np.isfinite(f)]
+    return float(np.mean(f)) if f.size else math.nan
+
+
 def _nan_median(x: np.ndarray) -> float:
     f = np.asarray(x, dtype=np.float64)
     f = f[np.isfinite(f)]
@@ -335,7 +341,8 @@ class Trainer:
             st.since_improvement += 1
         if norm is not None:  # the next generation's statistics include this one's training episodes
             for r in train.results:
-                self.obs_stats.add(r.steps, r.obs_sum, r.obs_sq)
+                if r.reason != "non_finite":  # the states before a blow-up would inflate the std for good
+                    self.obs_stats.add(r.steps, r.obs_sum, r.obs_sq)
 
         st.evaluations += n_eval
         st.env_steps += n_steps
@@ -348,7 +355,7 @@ class Trainer:
             # or uncompilable); null when there are none
             **_stats(scores),
             "best_return": _finite_or_none(returns[best]),
-            "best_distance": _finite_or_none(float(np.nanmean(train.distances[best])) if prep.simulate[best] else np.nan),
+            "best_distance": _finite_or_none(_nan_mean(train.distances[best])),
             "generalist_score": g if g is not None and math.isfinite(g) else None,
             "validation_distance": _finite_or_none(val_distance) if validating else None,
             "validated": validating,

@@ -15,7 +15,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-CACHE_FORMAT = "coevo-report-evaluation/1"
+CACHE_FORMAT = "coevo-report-evaluation/2"
 
 Progress = Callable[[str, int, int], None]
 """``progress(step, done, total)``: called as the evaluation advances."""
@@ -47,8 +47,11 @@ def entry_digest(morphology: np.ndarray, weights: np.ndarray, penalty: float) ->
 
 
 def cache_key(digest: str, env_kwargs: Mapping[str, Any], episode_steps: int, seeds: Sequence[int]) -> dict[str, Any]:
+    from coevo.terrains.common import NCOL, NROW, SIZE_X, SIZE_Y
+
     return {"entry": digest, "env_kwargs": json.loads(json.dumps(dict(env_kwargs))),
-            "episode_steps": int(episode_steps), "seeds": [int(s) for s in seeds]}
+            "episode_steps": int(episode_steps), "seeds": [int(s) for s in seeds],
+            "grid": [NROW, NCOL, SIZE_X, SIZE_Y]}  # a spec names other heights on another grid
 
 
 def load_cache(path: Path, key: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
@@ -60,7 +63,8 @@ def load_cache(path: Path, key: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
         return {}
     if doc.get("format") != CACHE_FORMAT or doc.get("key") != dict(key):
         return {}
-    return {t: r for t, r in doc.get("scores", {}).items() if isinstance(r, dict) and "score" in r and "distances" in r}
+    need = {"score", "returns", "distances", "steps", "reasons"}
+    return {t: r for t, r in doc.get("scores", {}).items() if isinstance(r, dict) and need <= set(r)}
 
 
 def save_cache(path: Path, key: Mapping[str, Any], scores: Mapping[str, Mapping[str, Any]]) -> None:

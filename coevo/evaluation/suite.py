@@ -30,7 +30,7 @@ class TerrainScore:
 
     @property
     def distance(self) -> float:
-        """Mean forward distance over the episodes, m."""
+        """Mean forward distance over the episodes, m (NaN if none was simulated)."""
         return float(np.mean(self.distances)) if self.distances else float("nan")
 
     @property
@@ -65,7 +65,8 @@ def score_entry(
         rs = results[k : k + len(seeds)]
         k += len(seeds)
         rets = [float(r.total_return) for r in rs]
-        out.append(TerrainScore(t, rets, float(np.mean(rets)) - penalty, [float(r.distance) for r in rs],
+        out.append(TerrainScore(t, rets, float(np.mean(rets)) - penalty,
+                                [float(r.distance) if r.steps else float("nan") for r in rs],  # nan: not simulated
                                 [int(r.steps) for r in rs], [r.reason for r in rs]))
     return out
 
@@ -99,4 +100,4 @@ def _distances(dist: np.ndarray) -> dict[str, float]:
     if not f.size:
         return {"median_distance": float("nan"), "mean_distance": float("nan"), "walks": float("nan")}
     return {"median_distance": float(np.median(f)), "mean_distance": float(np.mean(f)),
-            "walks": float(np.mean(dist >= WALKS_M))}
+            "walks": float(np.mean(f >= WALKS_M))}

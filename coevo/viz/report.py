@@ -46,6 +46,7 @@ from coevo.evaluation.cache import (  # noqa: F401  (re-exported for the report)
     save_cache,
     suite_terrains,
 )
+from coevo.evaluation.suite import WALKS_M
 
 CACHE_FILE = "evaluation.json"
 REPORT_FILE = "report.md"
@@ -368,7 +369,7 @@ def _markdown(run_dir, cfg, records, arch, names, chosen, rep: Report, train_ter
             for s in SUITE_NAMES:
                 d = np.array([v for v in rep.distances.get(s, {}).values() if np.isfinite(v)])
                 if d.size:
-                    lines.append(f"- {s} suite: median {np.median(d):.1f} m, mean {d.mean():.1f} m, ≥ 10 m on "
+                    lines.append(f"- {s} suite: median {np.median(d):.1f} m, mean {d.mean():.1f} m, ≥ {WALKS_M:g} m on "
                                  f"{np.mean(d >= 10):.0%} of {d.size} environments")
             lines += ["", "| environment | suite | score | distance (m) | from |", "|---|---|---:|---:|---|"]
             for s in SUITE_NAMES:
