@@ -207,6 +207,7 @@ class Trainer:
         self.optimizer = self._new_optimizer(0)
         self.evaluator = evaluator if evaluator is not None else LocalEvaluator(workers)
         self._own_evaluator = evaluator is None
+        self.notes: list[str] = []  # what a resume noticed and the run goes on with (one line each)
 
     # ------------------------------------------------------------------ set-up
 
@@ -482,6 +483,7 @@ class Trainer:
             arrays[f"archive.{k}"] = v
         doc = {
             "format": "coevo-checkpoint/1",
+            "config": self.config.model_dump(mode="json"),  # what a resume must match (budget aside)
             "trainer": asdict(self.state),
             "optimizer": scalars,
             "archive": self.archive.to_json(list(PARAM_NAMES)),
@@ -502,40 +504,51 @@ class Trainer:
             if not o.strip().startswith("budget."):
                 raise ConfigError(f"--set {o}: with --resume only budget.* can change")
         config = load_run_config(run_dir, "--resume", overrides)
-        if overrides:
-            atomic_write_bytes(run_dir / CONFIG_FILE, dump_config(config).encode())
-        trainer = cls(config, run_dir, workers=workers, evaluator=evaluator)
         ck = run_dir / CHECKPOINT_FILE
-        if ck.is_file():
-            with np.load(ck, allow_pickle=False) as z:
-                arrays = {k: z[k] for k in z.files}
-            doc = json.loads(str(arrays.pop("state_json")))
-            st = TrainerState(**doc["trainer"])
-            opt_state = dict(doc["optimizer"])
-            arch_arrays = {}
-            for k, v in arrays.items():
-                if k.startswith("opt."):
-                    opt_state[k[4:]] = v
-                elif k.startswith("archive."):
-                    arch_arrays[k[8:]] = v
-            trainer.optimizer = from_state(opt_state)
-            trainer.archive = Archive.from_parts(doc["archive"], arch_arrays)
-            trainer.state = st
-            if st.obs_stats is not None:
-                trainer.obs_stats = ObsStats.from_json(st.obs_stats)
-            if st.finished and trainer.budget_reason_unfinished() is None:
-                st.finished, st.stop_reason = False, None  # the budget was extended
+        if not ck.is_file():
+            raise FileNotFoundError(f"--resume {run_dir}: no {CHECKPOINT_FILE}, nothing to resume (nothing was changed)")
+        arrays, doc = _read_checkpoint(ck)
+        if "config" in doc:
+            _check_resumable(doc["config"], config.model_dump(mode="json"))
+        trainer = cls(config, run_dir, workers=workers, evaluator=evaluator)
+        st = TrainerState(**doc["trainer"])
+        opt_state = dict(doc["optimizer"])
+        arch_arrays = {}
+        for k, v in arrays.items():
+            if k.startswith("opt."):
+                opt_state[k[4:]] = v
+            elif k.startswith("archive."):
+                arch_arrays[k[8:]] = v
+        trainer.optimizer = from_state(opt_state)
+        trainer.archive = Archive.from_parts(doc["archive"], arch_arrays)
+        trainer.state = st
+        if st.obs_stats is not None:
+            trainer.obs_stats = ObsStats.from_json(st.obs_stats)
+        if st.finished and trainer.budget_reason_unfinished() is None:
+            st.finished, st.stop_reason = False, None  # the budget was extended
         # metrics past the checkpoint belong to generations that will be re-run
         mpath = run_dir / METRICS_FILE
-        keep = []
+        keep, seen, bad = [], [], []
         if mpath.is_file():
-            for line in mpath.read_text().splitlines():
+            for k, line in enumerate(mpath.read_text(errors="replace").splitlines(), 1):
                 try:
                     rec = json.loads(line)
-                except ValueError:
-                    continue  # a line cut by the kill
-                if rec.get("generation", 1 << 62) < trainer.state.generation:
+                    gen = int(rec["generation"])
+                except (ValueError, KeyError, TypeError):
+                    bad.append(k)  # a line cut by the kill, or garbled
+                    continue
+                if gen < trainer.state.generation and gen not in seen:
                     keep.append(line)
+                    seen.append(gen)
+        missing = sorted(set(range(trainer.state.generation)) - set(seen))
+        trainer.notes = []
+        if missing:
+            trainer.notes.append(
+                f"{METRICS_FILE}: the records of {len(missing)} generation(s) before the checkpoint are missing or "
+                f"garbled (generation {missing[0]}{', ...' if len(missing) > 1 else ''}"
+                f"{'; line ' + str(bad[0]) if bad else ''}); the run goes on, those records stay missing")
+        if overrides:  # only once everything loaded: a failed resume changes nothing
+            atomic_write_bytes(run_dir / CONFIG_FILE, dump_config(config).encode())
         atomic_write_bytes(mpath, "".join(l + "\n" for l in keep).encode())
         save_archive(trainer.archive, run_dir, list(PARAM_NAMES))
         return trainer
@@ -550,3 +563,42 @@ class Trainer:
             return self.budget_reason()
         finally:
             self.state.finished = saved
+
+
+def _read_checkpoint(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """The checkpoint's arrays and its JSON document; a cut or foreign file is one line."""
+    import zipfile
+
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+        doc = json.loads(str(arrays.pop("state_json")))
+        if doc.get("format") != "coevo-checkpoint/1":
+            raise ValueError("not a coevo checkpoint")
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+        raise ValueError(f"{path}: cannot read the checkpoint ({type(exc).__name__}); the file is cut or corrupt") from None
+    return arrays, doc
+
+
+def _check_resumable(saved: dict[str, Any], now: dict[str, Any]) -> None:
+    """A resume continues the run the checkpoint was made with: any change outside
+    ``budget`` is refused, and so is a budget below the checkpoint's."""
+    from coevo.config import ConfigError
+
+    def flat(d: Any, prefix: str = "") -> dict[str, Any]:
+        if isinstance(d, dict):
+            out: dict[str, Any] = {}
+            for k, v in d.items():
+                out.update(flat(v, f"{prefix}{k}."))
+            return out
+        return {prefix[:-1]: d}
+
+    a, b = flat(saved), flat(now)
+    for key in sorted(set(a) | set(b)):
+        if key.startswith("budget."):
+            old, new = a.get(key), b.get(key)
+            if old is not None and new is not None and new < old or old is None and new is not None:
+                raise ConfigError(f"{key}: a resume may only extend the budget ({old} -> {new}); nothing was changed")
+        elif a.get(key) != b.get(key):
+            raise ConfigError(f"{key}: {CONFIG_FILE} says {b.get(key)!r} but the checkpoint was made with "
+                              f"{a.get(key)!r}; a resume continues the same run (only budget.* may change)")

@@ -31,8 +31,12 @@ def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, 
             last = json.loads(lines[-1])
             spent = {"generations": last["generation"] + 1, "evaluations": last["total_evaluations"],
                      "env_steps": last["total_env_steps"]}
+    from coevo.rundir import read_provenance
+
+    made = read_provenance(rdir)
     row = {
         "run": str(run_dir),
+        "made_with": made[0]["versions"] if made else None,
         "optimizer": cfg.optimizer.kind,
         "encoder": cfg.encoder.kind,
         "constraints": cfg.constraints.kind,

@@ -61,8 +61,12 @@ def evaluate(
         finally:
             ev.close()
     summary = {g: summarise(r) for g, r in results.items()}
+    from coevo.rundir import read_provenance
+
+    made = read_provenance(run.run_dir)
     doc = {
         "archive": str(archive),
+        "made_with": made[0]["versions"] if made else None,  # the run's start (provenance.json)
         "entry": {"index": chosen.index, "generation": chosen.generation, "score": chosen.score, "phase": chosen.phase,
                   "morphology": dict(zip(names, map(float, chosen.morphology)))},
         "episodes": episodes,
@@ -84,6 +88,8 @@ def evaluate(
 
     c = Console()
     c.print(f"archive entry {chosen.index} (generation {chosen.generation}, training score g = {chosen.score:.2f})")
+    if doc["made_with"]:
+        c.print("run made with " + ", ".join(f"{k} {v}" for k, v in doc["made_with"].items() if v))
     for g, r in results.items():
         t = Table("terrain", "score", "std over episodes", "distance (m)", "speed (m/s)", "ended", title=f"{g}")
         for s in r:

@@ -35,24 +35,50 @@ def train(
 
     with user_errors():  # a bad --backend/--address, or its missing dependency: one line
         evaluator = make_evaluator(backend, workers, address)
+    lock = None
     try:
         with user_errors():
             from coevo.config import load_config
+            from coevo.rundir import RunLock, check_new_run_dir, clean_stale_temp_files, record_provenance, version_changes
             from coevo.trainer import Trainer
 
             overrides = list(set_) + ([f"seed={seed}"] if seed is not None else [])
             if resume is not None:
                 if config is not None or out is not None or seed is not None:
                     raise ValueError("--resume takes the run's own config: drop --config, --out and --seed")
+                if not resume.is_dir():
+                    raise FileNotFoundError(f"--resume {resume}: no such run directory")
+                lock = RunLock(resume).acquire()  # before anything in it is read or written
+                clean_stale_temp_files(resume)
                 trainer = Trainer.resume(resume, overrides=overrides, evaluator=evaluator)
+                changed = version_changes(resume)
+                record_provenance(resume)
+                if changed:
+                    _warn("the run was made with other versions of packages that change results ("
+                          + ", ".join(f"{p} {a} -> {b}" for p, (a, b) in changed.items())
+                          + "): from here on it may differ from an uninterrupted run")
+                for note in trainer.notes:
+                    _warn(note)
             else:
                 cfg = load_config(config, overrides)
-                trainer = Trainer(cfg, out or _default_out(), evaluator=evaluator)
+                run_dir = out or _default_out()
+                check_new_run_dir(run_dir)
+                lock = RunLock(run_dir).acquire()
+                trainer = Trainer(cfg, run_dir, evaluator=evaluator)
                 trainer.start()
+                record_provenance(run_dir)
         reason = _run_with_progress(trainer, quiet)
     finally:
         evaluator.close()
+        if lock is not None:
+            lock.release()
     _summary(trainer, reason)
+
+
+def _warn(message: str) -> None:
+    import sys
+
+    print(f"warning: {message}", file=sys.stderr)
 
 
 def _run_with_progress(trainer, quiet: bool) -> str:
