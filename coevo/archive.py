@@ -196,14 +196,24 @@ def load_archive(path: Path) -> tuple[Archive, list[str], Path]:
     Returns:
         (archive, param_names, run_dir)
     """
+    import zipfile
+
     jpath = resolve_archive_path(path)
     try:
         doc = json.loads(jpath.read_text())
-    except ValueError as exc:
-        raise ValueError(f"--archive {jpath}: not valid JSON ({exc})") from None
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(f"--archive {jpath}: not valid JSON ({type(exc).__name__})") from None
     npath = jpath.with_suffix(".npz")
     if not npath.is_file():
         raise ValueError(f"--archive {jpath}: its arrays file {npath.name} is missing")
-    with np.load(npath, allow_pickle=False) as z:
-        arrays = {k: z[k] for k in z.files}
-    return Archive.from_parts(doc, arrays), list(doc["param_names"]), jpath.parent
+    try:
+        with np.load(npath, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:  # cut, random bytes, or a pickle
+        raise ValueError(f"--archive {npath}: the file is cut or corrupt ({type(exc).__name__}); it is never unpickled") from None
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        raise ValueError(f"--archive {jpath}: not a coevo archive (expected a {FORMAT!r} document)")
+    try:
+        return Archive.from_parts(doc, arrays), list(doc["param_names"]), jpath.parent
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise ValueError(f"--archive {jpath}: inconsistent with {npath.name} ({type(exc).__name__}: {exc})") from None

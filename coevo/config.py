@@ -14,7 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from coevo.constraints import ConstraintConfig
 from coevo.encoders import EncoderConfig
@@ -24,7 +24,7 @@ from coevo.strategies import OptimizerConfig, XNESConfig
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+    model_config = ConfigDict(allow_inf_nan=False, extra="forbid", validate_assignment=True)
 
 
 class BudgetConfig(_Model):
@@ -47,8 +47,8 @@ class BudgetConfig(_Model):
 class GenomeConfig(_Model):
     """The initial population's mean: uniform in [init_low, init_high] per gene."""
 
-    init_low: float = Field(-0.1, description="Lower end of the uniform initial genes.")
-    init_high: float = Field(0.1, description="Upper end of the uniform initial genes.")
+    init_low: float = Field(-0.1, ge=-1e6, le=1e6, description="Lower end of the uniform initial genes.")
+    init_high: float = Field(0.1, ge=-1e6, le=1e6, description="Upper end of the uniform initial genes.")
 
     @model_validator(mode="after")
     def _order(self) -> "GenomeConfig":
@@ -82,6 +82,13 @@ class EnvConfig(_Model):
     flip_threshold: float | None = Field(
         -0.75, ge=-1, le=1, description="End the episode when the torso up-axis z component drops below this (None: off)."
     )
+
+    @field_validator("healthy_z_range")
+    @classmethod
+    def _range(cls, r: tuple[float, float] | None) -> tuple[float, float] | None:
+        if r is not None and not r[0] < r[1]:
+            raise ValueError("must be (low, high) with low < high, m")
+        return r
 
     def env_kwargs(self) -> dict[str, Any]:
         """Keywords for ``gymnasium.make("coevo/TerrainAnt-v0", ...)`` (the episode
@@ -118,6 +125,13 @@ class TrainingConfig(_Model):
         1, ge=1, le=1000, description="Environments of E each individual is scored on per generation (mean return); study: 1."
     )
     partition: PartitionConfig = Field(default_factory=PartitionConfig)
+
+    @field_validator("terrains")
+    @classmethod
+    def _some_terrains(cls, terrains: list[str] | None) -> list[str] | None:
+        if terrains is not None and not terrains:
+            raise ValueError("an empty list; give terrain specs, or leave it unset to train on the suite")
+        return terrains
 
     @model_validator(mode="after")
     def _checks(self) -> "TrainingConfig":
@@ -279,9 +293,14 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
 def read_config_file(path: Path) -> dict[str, Any]:
     """A TOML (``.toml``) or YAML (``.yaml``/``.yml``) file as a dict."""
     path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"--config {path}: a directory, not a config file")
     if not path.is_file():
         raise ConfigError(f"--config {path}: no such file")
-    text = path.read_text()
+    try:
+        text = path.read_bytes().decode("utf-8-sig")  # a UTF-8 byte-order mark is dropped
+    except UnicodeDecodeError:
+        raise ConfigError(f"--config {path}: not UTF-8 text (a binary or UTF-16 file?)") from None
     try:
         if path.suffix == ".toml":
             import tomllib

@@ -88,7 +88,7 @@ class MorphologyBounds(BaseModel):
     ``(16,)`` arrays in ``PARAM_NAMES`` order.
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(allow_inf_nan=False, frozen=True, extra="forbid")
 
     length: tuple[float, float] = Field((0.1, 1.5), description="segment length bounds, metres")
     width: tuple[float, float] = Field((0.08, 0.2), description="capsule radius bounds, metres")

@@ -35,7 +35,7 @@ from coevo.controller import LAYER1, N_HIDDEN, N_OBS
 class ObsNormConfig(BaseModel):
     """Observation normalisation of the controller's inputs (off: the study's raw inputs)."""
 
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+    model_config = ConfigDict(allow_inf_nan=False, extra="forbid", validate_assignment=True)
 
     enabled: bool = Field(False, description="Normalise observations by their running mean and std.")
     min_std: float = Field(0.1, gt=0, le=1e3, description="Floor of each component's std, observation units.")

@@ -29,6 +29,24 @@ def user_errors() -> Iterator[None]:
     except (ValueError, FileNotFoundError, FileExistsError, NotADirectoryError, KeyError, BackendUnavailable) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         raise fail(str(msg)) from None
+    except OSError as exc:  # a full disk, a file too large, an unwritable directory
+        raise fail(_os_error(exc)) from None
+
+
+@contextlib.contextmanager
+def write_errors() -> Iterator[None]:
+    """A write that fails while a command runs (a full disk, ``ulimit -f``, a directory
+    made read-only): one line. Run files are written atomically, so what was saved
+    before stays whole."""
+    try:
+        yield
+    except OSError as exc:
+        raise fail(_os_error(exc) + " (what was saved before is intact)") from None
+
+
+def _os_error(exc: OSError) -> str:
+    where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+    return f"{where}{exc.strerror or exc}"
 
 
 def require_mujoco() -> None:

@@ -9,7 +9,7 @@ from typing import Optional
 
 import typer
 
-from coevo.cli._errors import fail, require_mujoco, user_errors
+from coevo.cli._errors import fail, require_mujoco, user_errors, write_errors
 
 
 def _default_out() -> Path:
@@ -67,7 +67,8 @@ def train(
                 trainer = Trainer(cfg, run_dir, evaluator=evaluator)
                 trainer.start()
                 record_provenance(run_dir)
-        reason = _run_with_progress(trainer, quiet)
+        with write_errors():
+            reason = _run_with_progress(trainer, quiet)
     finally:
         evaluator.close()
         if lock is not None:

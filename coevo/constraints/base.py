@@ -36,7 +36,7 @@ from coevo.encoders.base import N_MORPH, as_batch, check_bounds
 class ConstraintConfigBase(BaseModel):
     """Fields every handler's config has."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(allow_inf_nan=False, extra="forbid", frozen=True)
 
     violation_cap: float = Field(
         1e3, gt=0,

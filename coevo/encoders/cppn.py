@@ -70,7 +70,7 @@ Symmetry = Literal["none", "left_right", "front_back", "radial"]
 class CPPNConfig(BaseModel):
     """Config of the ``cppn`` encoder."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(allow_inf_nan=False, extra="forbid", frozen=True)
 
     kind: Literal["cppn"] = "cppn"
     gain: float = Field(

@@ -26,7 +26,7 @@ from coevo.encoders.base import Encoder
 class DirectConfig(BaseModel):
     """Config of the ``direct`` encoder."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(allow_inf_nan=False, extra="forbid", frozen=True)
 
     kind: Literal["direct"] = "direct"
     gene_range: tuple[float, float] = Field(

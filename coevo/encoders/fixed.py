@@ -21,7 +21,7 @@ from coevo.encoders.base import DEFAULT_ANT_BODY, N_MORPH, Encoder
 class FixedConfig(BaseModel):
     """Config of the ``fixed`` encoder."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(allow_inf_nan=False, extra="forbid", frozen=True)
 
     kind: Literal["fixed"] = "fixed"
     body: tuple[float, ...] | None = Field(

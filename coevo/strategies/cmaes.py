@@ -64,7 +64,7 @@ _PREFIX = "cma."
 class CMAESConfig(BaseModel):
     """Settings of the pycma CMA-ES baseline."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(allow_inf_nan=False, extra="forbid", frozen=True)
 
     kind: Literal["cmaes"] = "cmaes"
     sigma0: float = Field(0.01, gt=0, description="initial step size σ, genome units")

@@ -42,10 +42,10 @@ from coevo.strategies.xnes import default_popsize, utilities
 class SNESConfig(BaseModel):
     """Settings of SNES; ``None`` means the papers' default for the dimension."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(allow_inf_nan=False, extra="forbid", frozen=True)
 
     kind: Literal["snes"] = "snes"
-    sigma0: float = Field(0.01, gt=0, description="initial step size of every gene, genome units")
+    sigma0: float = Field(0.01, gt=0, le=1e3, description="initial step size of every gene, genome units")
     popsize: int | None = Field(None, ge=2, description="λ, solutions per generation; None: 4 + ⌊3 ln d⌋")
     eta_mu: float = Field(1.0, gt=0, le=10, description="learning rate of the mean η_μ (dimensionless)")
     eta_sigma: float | None = Field(

@@ -61,17 +61,17 @@ RENORMALISE_EVERY = 100
 class XNESConfig(BaseModel):
     """Settings of xNES; ``None`` means the papers' default for the dimension."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(allow_inf_nan=False, extra="forbid", frozen=True)
 
     kind: Literal["xnes"] = "xnes"
-    sigma0: float = Field(0.01, gt=0, description="initial step size σ, genome units")
+    sigma0: float = Field(0.01, gt=0, le=1e3, description="initial step size σ, genome units")
     popsize: int | None = Field(None, ge=2, description="λ, solutions per generation; None: 4 + ⌊3 ln d⌋")
-    eta_mu: float = Field(1.0, gt=0, description="learning rate of the mean η_μ (dimensionless)")
+    eta_mu: float = Field(1.0, gt=0, le=10, description="learning rate of the mean η_μ (dimensionless)")
     eta_sigma: float | None = Field(
-        None, gt=0, description="learning rate of σ, η_σ; None: (9 + 3 ln d)/(5 d √d)"
+        None, gt=0, le=10, description="learning rate of σ, η_σ; None: (9 + 3 ln d)/(5 d √d)"
     )
     eta_B: float | None = Field(
-        None, gt=0, description="learning rate of B, η_B; None: (9 + 3 ln d)/(5 d √d)"
+        None, gt=0, le=10, description="learning rate of B, η_B; None: (9 + 3 ln d)/(5 d √d)"
     )
     tol_sigma: float = Field(
         1e-12, ge=0, description="stop() reports once σ < tol_sigma, genome units (0: never)"

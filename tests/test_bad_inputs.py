@@ -1,0 +1,136 @@
+"""Bad input through the real CLI: one line naming the field or file and what is
+wrong, a non-zero exit, no traceback, nothing written or changed."""
+
+from __future__ import annotations
+
+import io
+import resource
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from clihelpers import coevo, write_tiny
+
+
+def refused(p, needle: str) -> None:
+    assert p.returncode != 0, p.stdout
+    err = p.stderr.strip()
+    assert "Traceback" not in p.stderr and len(err.splitlines()) == 1, err
+    assert needle in err, err
+    assert "allow_pickle" not in err
+
+
+def files_of(d: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(d.iterdir()) if p.is_file() and p.name != ".lock"}
+
+
+@pytest.mark.parametrize("setting, needle", [
+    ("optimizer.sigma0=inf", "optimizer.sigma0"),
+    ("optimizer.sigma0=1e308", "optimizer.sigma0"),
+    ("optimizer.eta_mu=inf", "optimizer.eta_mu"),
+    ("optimizer.eta_sigma=1e10", "optimizer.eta_sigma"),
+    ("genome.init_high=inf", "genome.init_high"),
+    ("env.healthy_z_range=[1,0]", "env.healthy_z_range"),
+    ("env.healthy_z_range=[nan,1]", "env.healthy_z_range"),
+    ("env.forward_reward_weight=nan", "env.forward_reward_weight"),
+    ("env.forward_reward_weight=inf", "env.forward_reward_weight"),
+    ("env.healthy_reward=nan", "env.healthy_reward"),
+    ("env.ctrl_cost_weight=inf", "env.ctrl_cost_weight"),
+    ("constraints.alpha=inf", "constraints.alpha"),
+    ("training.terrains=[]", "training.terrains"),
+    ("morphology.length=[0.1,inf]", "morphology.length"),
+])
+def test_values_that_used_to_crash_or_make_nonsense(tmp_path: Path, setting: str, needle: str):
+    out = tmp_path / "run"
+    p = coevo("train", "--config", str(write_tiny(tmp_path)), "--out", str(out), "--set", setting, check=False)
+    refused(p, needle)
+    assert not out.exists()
+
+
+@pytest.fixture(scope="module")
+def done(tmp_path_factory) -> Path:
+    tmp = tmp_path_factory.mktemp("done")
+    run = tmp / "run"
+    coevo("train", "--config", str(write_tiny(tmp, generations=2)), "--out", str(run), "--workers", "1", "-q")
+    return run
+
+
+def copy_run(src: Path, dst: Path) -> Path:
+    dst.mkdir()
+    for name, data in files_of(src).items():
+        (dst / name).write_bytes(data)
+    return dst
+
+
+def pickled_npz() -> bytes:
+    buf = io.BytesIO()
+    np.savez(buf, weights_0=np.array([{"a": 1}], dtype=object))  # an object array: stored as a pickle
+    return buf.getvalue()
+
+
+@pytest.mark.parametrize("name, content, command, needle", [
+    ("checkpoint.npz", "cut", "resume", "checkpoint"),
+    ("checkpoint.npz", b"", "resume", "checkpoint"),
+    ("checkpoint.npz", b"\x93NUMPY garbage" * 50, "resume", "checkpoint"),
+    ("archive.npz", "cut", "evaluate", "archive.npz"),
+    ("archive.npz", b"\x00\x01 random bytes" * 40, "evaluate", "archive.npz"),
+    ("archive.npz", "pickle", "evaluate", "archive.npz"),
+    ("archive.json", b"[]", "evaluate", "not a coevo archive"),
+    ("archive.json", b"\xff\xfe\x00garbage", "evaluate", "archive.json"),
+])
+def test_corrupt_run_files(done: Path, tmp_path: Path, name: str, content, command: str, needle: str):
+    run = copy_run(done, tmp_path / "copy")
+    path = run / name
+    if content == "cut":
+        data = path.read_bytes()
+        path.write_bytes(data[: len(data) // 2])
+    elif content == "pickle":
+        path.write_bytes(pickled_npz())
+    else:
+        path.write_bytes(content)
+    before = files_of(run)
+    if command == "resume":
+        p = coevo("train", "--resume", str(run), "--set", "budget.generations=3", check=False)
+    else:
+        p = coevo("evaluate", "--archive", str(run), "--terrain", "flat", check=False)
+    refused(p, needle)
+    assert files_of(run) == before
+
+
+@pytest.mark.parametrize("content, needle", [
+    (b"\x00\x01\x02\xff\xfe binary", "not UTF-8"),
+    ("seed = 1\n".encode("utf-16"), "not UTF-8"),
+    ("dir", "a directory"),
+])
+def test_unreadable_config_files(tmp_path: Path, content, needle: str):
+    cfg = tmp_path / "c.toml"
+    if content == "dir":
+        cfg.mkdir()
+    else:
+        cfg.write_bytes(content)
+    refused(coevo("train", "--config", str(cfg), "--out", str(tmp_path / "run"), check=False), needle)
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_toml_file_with_a_byte_order_mark_reads(tmp_path: Path):
+    cfg = write_tiny(tmp_path, generations=1)
+    cfg.write_bytes(b"\xef\xbb\xbf" + cfg.read_bytes())
+    coevo("train", "--config", str(cfg), "--out", str(tmp_path / "run"), "--workers", "1", "-q")
+    assert (tmp_path / "run" / "checkpoint.npz").is_file()
+
+
+def test_a_full_disk_is_one_line(tmp_path: Path):
+    """A file-size limit (``ulimit -f``) below the checkpoint's size: the write fails."""
+    import subprocess
+    import sys
+
+    from clihelpers import entry_point
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, 200_000))
+
+    p = subprocess.run([*entry_point(), "train", "--config", str(write_tiny(tmp_path)), "--out", str(tmp_path / "run"),
+                        "--workers", "1", "-q"], capture_output=True, text=True, preexec_fn=limit, timeout=300)
+    refused(p, "File too large")
