@@ -21,18 +21,21 @@ import argparse
 import json
 import subprocess
 import sys
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
+
+warnings.filterwarnings("ignore", "All-NaN slice", RuntimeWarning)  # milestones past a recipe's budget
 
 COEVO = [sys.executable, "-m", "coevo.cli"]
 
 
 def train(recipe: str, config: str, seed: int, budget: int, out: Path) -> Path:
     run = out / f"{recipe}-s{seed}"
-    if (run / "checkpoint.npz").is_file():
-        cmd = [*COEVO, "train", "--resume", str(run), "--workers", "1"]
+    if (run / "checkpoint.npz").is_file():  # continue it, to a larger budget if asked
+        cmd = [*COEVO, "train", "--resume", str(run), "--set", f"budget.env_steps={budget}", "--workers", "1"]
     else:
         cmd = [*COEVO, "train", "-c", config, "--seed", str(seed), "--set", f"budget.env_steps={budget}",
                "--set", "budget.generations=null", "--out", str(run), "--workers", "1"]

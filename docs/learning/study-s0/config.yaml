@@ -1,0 +1,67 @@
+seed: 0
+budget:
+  generations: null
+  evaluations: null
+  env_steps: 500000
+  wall_time_s: null
+optimizer:
+  kind: xnes
+  sigma0: 0.01
+  popsize: 23
+  eta_mu: 1.0
+  eta_sigma: null
+  eta_B: null
+  tol_sigma: 1.0e-12
+  mirrored: false
+genome:
+  init_low: -0.1
+  init_high: 0.1
+morphology:
+  length:
+  - 0.1
+  - 1.5
+  width:
+  - 0.08
+  - 0.2
+encoder:
+  kind: direct
+  gene_range:
+  - -0.1
+  - 0.1
+constraints:
+  violation_cap: 1000.0
+  kind: penalty
+  alpha: 100.0
+  rate: 1.03
+  max_factor: 1000000000000.0
+  alpha_nonphysical: 1000.0
+  nonphysical_offset: 1000000.0
+env:
+  episode_steps: 1000
+  forward_reward_weight: 1.0
+  ctrl_cost_weight: 0.5
+  contact_cost_weight: 0.0
+  healthy_reward: 0.0
+  terminate_when_unhealthy: false
+  healthy_z_range: null
+  reset_noise_scale: 0.1
+  stall_window: 300
+  stall_distance: 0.01
+  flip_threshold: -0.75
+training:
+  suite: train
+  terrains: null
+  schedule: incremental
+  fixed_index: 0
+  validation_suite: null
+  validation_terrains: null
+  validate_from: 0
+  validate_every: 10
+  envs_per_generation: 1
+  partition:
+    enabled: false
+    patience: 300
+obs_norm:
+  enabled: false
+  min_std: 0.1
+checkpoint_every: 1
