@@ -12,6 +12,10 @@ import typer
 from coevo.cli._errors import fail, require_mujoco, user_errors, write_errors
 
 
+MAX_WORKERS = 4096
+"""Most workers ``--workers`` takes (Ray actors on a cluster included)."""
+
+
 def _default_out() -> Path:
     return Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
 
@@ -29,9 +33,15 @@ def train(
 ) -> None:
     """Co-evolve body and brain; with no --config, a two-minute quickstart."""
     require_mujoco()
-    if workers < 0:
-        raise fail(f"--workers must be >= 0 (got {workers})")
+    if not 0 <= workers <= MAX_WORKERS:
+        raise fail(f"--workers must be 0 (one per core) or 1..{MAX_WORKERS} (got {workers})")
     from coevo.evaluation.backends import make_evaluator
+    from coevo.evaluation.pool import default_threads
+
+    cpus = default_threads()
+    if backend != "ray" and workers > cpus:  # more local workers than CPUs only contend
+        _warn(f"--workers {workers}: capped at {cpus}, the CPUs this process may run on")
+        workers = cpus
 
     with user_errors():  # a bad --backend/--address, or its missing dependency: one line
         evaluator = make_evaluator(backend, workers, address)

@@ -45,7 +45,7 @@ import signal
 import traceback
 from typing import Any, Sequence
 
-from coevo.evaluation.pool import Job, default_threads
+from coevo.evaluation.pool import Job, default_threads, die_with_parent, parent_token
 
 RETRIES = 1
 """How many times a job whose worker died is run again on a fresh worker."""
@@ -105,7 +105,7 @@ class _Handoff:
             self.pending = False
 
 
-def _serve(conn: Any, cache_size: int, steal: bool = True) -> None:
+def _serve(conn: Any, cache_size: int, steal: bool = True, parent: int | None = None) -> None:
     """A worker's loop: first ``("ok", None)`` once it has imported the batch path
     (or ``("error", exc, text)`` if it cannot, e.g. numba missing); then
     ``("map", jobs)`` or ``("resume", [(job, state), ...])`` -> ``("ok", results)``
@@ -113,6 +113,7 @@ def _serve(conn: Any, cache_size: int, steal: bool = True) -> None:
     ``("steal",)`` meanwhile (``_Handoff``; not with ``steal`` False); ``("clear",)``
     drops its caches; a ``("steal",)`` that comes after its task has ended is
     dropped; ``None`` or a closed pipe ends it."""
+    die_with_parent(parent)  # no worker outlives the process that started it
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         from coevo.evaluation.batch import MOVED, BatchEvaluator
@@ -163,7 +164,7 @@ def _serve(conn: Any, cache_size: int, steal: bool = True) -> None:
 class _Worker:
     def __init__(self, ctx: Any, cache_size: int, steal: bool = True) -> None:
         self.conn, child = ctx.Pipe()
-        self.proc = ctx.Process(target=_serve, args=(child, cache_size, steal), daemon=True,
+        self.proc = ctx.Process(target=_serve, args=(child, cache_size, steal, parent_token()), daemon=True,
                                 name="coevo-batch-worker")
         before = os.environ.get("OMP_NUM_THREADS")
         os.environ.setdefault("OMP_NUM_THREADS", "1")  # the worker's (spawn copies the environment): one BLAS thread

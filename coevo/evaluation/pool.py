@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import signal
+import threading
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Sequence
@@ -71,9 +73,35 @@ def default_threads() -> int:
         return os.cpu_count() or 1
 
 
-def _init_worker() -> None:
-    """One BLAS thread per worker: the parallelism is across processes. (numpy is
-    imported by then, so setting ``OMP_NUM_THREADS`` here would have no effect.)"""
+def die_with_parent(parent_pid: int | None) -> None:
+    """In a worker process: be killed (SIGKILL) when the process that started it ends,
+    however it ends (Linux ``prctl(PR_SET_PDEATHSIG)``), and end now if it has already
+    gone (it may die before this runs). ``None``: the worker was started from a thread
+    other than the main one, whose end would fire the signal too early: nothing is set."""
+    if parent_pid is None:
+        return
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):  # pragma: no cover - not Linux
+        return
+    if os.getppid() != parent_pid:
+        os._exit(1)
+
+
+def parent_token() -> int | None:
+    """What a worker passes to `die_with_parent`: this process's pid when called from
+    the main thread (the thread whose end the kernel watches), else None."""
+    return os.getpid() if threading.current_thread() is threading.main_thread() else None
+
+
+def _init_worker(parent_pid: int | None = None) -> None:
+    """Die with the parent (`die_with_parent`); one BLAS thread per worker: the
+    parallelism is across processes. (numpy is imported by then, so setting
+    ``OMP_NUM_THREADS`` here would have no effect.)"""
+    die_with_parent(parent_pid)
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(limits=1, user_api="blas")
@@ -99,7 +127,8 @@ class LocalEvaluator:
             return [run_job(j) for j in jobs]
         if self._pool is None:
             self._pool = ProcessPoolExecutor(
-                max_workers=self.workers, mp_context=mp.get_context("spawn"), initializer=_init_worker
+                max_workers=self.workers, mp_context=mp.get_context("spawn"), initializer=_init_worker,
+                initargs=(parent_token(),),
             )
         return list(self._pool.map(run_job, jobs, chunksize=1))
 
