@@ -4,6 +4,7 @@ wrong, a non-zero exit, no traceback, nothing written or changed."""
 from __future__ import annotations
 
 import io
+import json
 import resource
 import zipfile
 from pathlib import Path
@@ -134,3 +135,27 @@ def test_a_full_disk_is_one_line(tmp_path: Path):
     p = subprocess.run([*entry_point(), "train", "--config", str(write_tiny(tmp_path)), "--out", str(tmp_path / "run"),
                         "--workers", "1", "-q"], capture_output=True, text=True, preexec_fn=limit, timeout=300)
     refused(p, "File too large")
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["render", "--seed", "-1", "--out", "x.gif"], "--seed"),
+    (["render", "--width", "100000", "--out", "x.gif"], "--width"),
+])
+def test_render_arguments(done: Path, tmp_path: Path, args, needle: str):
+    p = coevo(*args[:1], "--archive", str(done), *args[1:], cwd=tmp_path, check=False)
+    refused(p, needle)
+    assert not (tmp_path / "x.gif").exists()
+
+
+def test_render_terrain_writes_png_only(tmp_path: Path):
+    p = coevo("render-terrain", "flat", "--out", str(tmp_path / "x.jpg"), check=False)
+    refused(p, ".png")
+    assert not (tmp_path / "x.jpg").exists()
+
+
+def test_compare_passes_over_a_cut_metrics_line(done: Path, tmp_path: Path):
+    run = copy_run(done, tmp_path / "copy")
+    m = run / "metrics.jsonl"
+    m.write_text(m.read_text() + '{"generation": 2, "tot')
+    p = coevo("compare", str(run), "--no-evaluate", "--json")
+    assert json.loads(p.stdout)["runs"][0]["generations"] == 2

@@ -26,9 +26,15 @@ def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, 
     spent = {"generations": 0, "evaluations": 0, "env_steps": 0}
     mpath = rdir / METRICS_FILE
     if mpath.is_file():
-        lines = [l for l in mpath.read_text().splitlines() if l.strip()]
-        if lines:
-            last = json.loads(lines[-1])
+        lines = [l for l in mpath.read_text(errors="replace").splitlines() if l.strip()]
+        records = []
+        for line in lines:  # a cut or garbled line (a killed run) is passed over
+            try:
+                records.append(json.loads(line))
+            except ValueError:
+                pass
+        if records:
+            last = records[-1]
             spent = {"generations": last["generation"] + 1, "evaluations": last["total_evaluations"],
                      "env_steps": last["total_env_steps"]}
     from coevo.rundir import read_provenance

@@ -46,6 +46,8 @@ def render(
         from coevo.viz.report import episode_seeds
 
         video.check_video_path(out, width, height)
+        if seed is not None and not 0 <= seed < 2**32:
+            raise ValueError(f"--seed must be in 0..{2**32 - 1} (got {seed})")
         run = load_run(archive, entry)
         chosen, cfg = run.entry, run.config
         data = make_terrain(terrain)

@@ -18,6 +18,9 @@ def render_terrain(
     """Draw a terrain: the whole field from above, the spawn area from above and in 3-D."""
     from coevo.terrains import make_terrain
 
+    if out.suffix.lower() != ".png":
+        typer.echo(f"error: --out {out}: the picture is a PNG; the file must end in .png", err=True)
+        raise typer.Exit(2)
     try:
         data = make_terrain(spec)
     except ValueError as e:

@@ -82,13 +82,17 @@ def record(
     return Recording(np.array(states), np.array(rewards), result.reason, dt[0])
 
 
+MAX_SIZE = 4096
+"""Largest frame side, pixels (MuJoCo's offscreen buffer is allocated at that size)."""
+
+
 def check_video_path(path: str | Path, width: int, height: int) -> Path:
     """The output path, if its format and size can be written (ValueError otherwise)."""
     path = Path(path)
     if path.suffix.lower() not in FORMATS:
         raise ValueError(f"--out {path}: the file must end in {' or '.join(FORMATS)}")
-    if width < 16 or height < 16:
-        raise ValueError(f"--width/--height must be at least 16 pixels (got {width}x{height})")
+    if not (16 <= width <= MAX_SIZE and 16 <= height <= MAX_SIZE):
+        raise ValueError(f"--width/--height must be 16..{MAX_SIZE} pixels (got {width}x{height})")
     if path.suffix.lower() == ".mp4" and (width % 2 or height % 2):
         raise ValueError(f"--width and --height must be even for .mp4 (H.264) (got {width}x{height})")
     return path
