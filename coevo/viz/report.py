@@ -279,6 +279,16 @@ def _num(v: Any, fmt: str = ".2f") -> str:
     return format(v, fmt)
 
 
+def _made_with(run_dir: Path) -> str:
+    """The package versions of the run's first ``provenance.json`` record."""
+    from coevo.rundir import read_provenance
+
+    made = read_provenance(run_dir)
+    if not made:
+        return "not recorded (no provenance.json)"
+    return ", ".join(f"{k} {v}" for k, v in made[0].get("versions", {}).items() if v)
+
+
 def _stop_reason(run_dir: Path) -> str:
     from coevo.trainer import CHECKPOINT_FILE
 
@@ -315,6 +325,7 @@ def _markdown(run_dir, cfg, records, arch, names, chosen, rep: Report, train_ter
         "| | |", "|---|---|",
         f"| run directory | `{run_dir}` |",
         f"| status | {_stop_reason(run_dir)} |",
+        f"| made with | {_made_with(run_dir)} |",
         f"| generations | {len(records)} (phases: {len({r.get('phase', 0) for r in records}) if records else 0}, "
         f"partitions: {len(arch.partitions)}) |",
         f"| episodes / control steps | {total('evaluations', 'total_evaluations')} / {total('env_steps', 'total_env_steps')} |",

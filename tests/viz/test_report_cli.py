@@ -31,6 +31,9 @@ def test_report_writes_figures_and_a_page_that_embeds_them(report_dir):
         assert pixel_std(img[..., :3]) > 15, name  # not blank
         assert (report_dir / name).stat().st_size > 10_000, name
     assert "## Generalist" in page and "interpolation (train suite)" in page and "extrapolation (test suite)" in page
+    import mujoco
+
+    assert "| made with | coevo " in page and f"mujoco {mujoco.__version__}" in page
 
 
 def test_train_scores_are_the_archive_entry_scores(report_dir, tiny_run):
