@@ -104,6 +104,28 @@ def clean_stale_temp_files(run_dir: Path) -> list[str]:
     return removed
 
 
+def read_metrics(run_dir: Path) -> list[dict[str, Any]]:
+    """The run's ``metrics.jsonl`` records; a last line cut short by a kill is skipped,
+    a garbled line before it is a ValueError naming the line."""
+    from coevo.trainer import METRICS_FILE
+
+    path = Path(run_dir) / METRICS_FILE
+    if not path.is_file():
+        raise ValueError(f"{run_dir}: not a run directory (no {METRICS_FILE})")
+    lines = path.read_text(errors="replace").splitlines()
+    out = []
+    for k, line in enumerate(lines):
+        if not line.strip():
+            continue
+        try:
+            out.append(json.loads(line))
+        except ValueError:
+            if k == len(lines) - 1:
+                break
+            raise ValueError(f"{path}: line {k + 1} is not JSON") from None
+    return out
+
+
 def package_versions() -> dict[str, str | None]:
     from importlib import metadata
 

@@ -47,6 +47,7 @@ from coevo.schedules import SCHEDULES
 CONFIG_FILE = "config.yaml"
 METRICS_FILE = "metrics.jsonl"
 CHECKPOINT_FILE = "checkpoint.npz"
+CHECKPOINT_FORMAT = "coevo-checkpoint/1"
 
 # spawn keys of the root SeedSequence, one per component
 _INIT, _OPTIMIZER, _EPISODES, _SCHEDULE, _VALIDATION = range(5)
@@ -137,16 +138,11 @@ class _Episodes:
     results: list
 
 
-def _nan_mean(x: np.ndarray) -> float:
+def _finite_stat(stat: Callable[[np.ndarray], Any], x: np.ndarray) -> float:
+    """``stat`` (np.mean, np.median) of the finite values of ``x``; NaN if there are none."""
     f = np.asarray(x, dtype=np.float64)
     f = f[np.isfinite(f)]
-    return float(np.mean(f)) if f.size else math.nan
-
-
-def _nan_median(x: np.ndarray) -> float:
-    f = np.asarray(x, dtype=np.float64)
-    f = f[np.isfinite(f)]
-    return float(np.median(f)) if f.size else math.nan
+    return float(stat(f)) if f.size else math.nan
 
 
 def _finite_or_none(x: float) -> float | None:
@@ -316,7 +312,7 @@ class Trainer:
             n_eval, n_steps = n_eval + val.n, n_steps + val.steps
             # score each validation return as the handler scores a return (return − penalty)
             per_env = np.asarray(self.handler.score(val.returns[best], _repeat(prep, best, len(vs))), dtype=np.float64)
-            val_distance = _nan_median(val.distances[best])
+            val_distance = _finite_stat(np.median, val.distances[best])
             g = float(np.mean(per_env))
             if math.isfinite(g) and (st.best_g is None or g > st.best_g):
                 added = True
@@ -356,7 +352,7 @@ class Trainer:
             # or uncompilable); null when there are none
             **_stats(scores),
             "best_return": _finite_or_none(returns[best]),
-            "best_distance": _finite_or_none(_nan_mean(train.distances[best])),
+            "best_distance": _finite_or_none(_finite_stat(np.mean, train.distances[best])),
             "generalist_score": g if g is not None and math.isfinite(g) else None,
             "validation_distance": _finite_or_none(val_distance) if validating else None,
             "validated": validating,
@@ -482,7 +478,7 @@ class Trainer:
         for k, v in self.archive.arrays().items():
             arrays[f"archive.{k}"] = v
         doc = {
-            "format": "coevo-checkpoint/1",
+            "format": CHECKPOINT_FORMAT,
             "config": self.config.model_dump(mode="json"),  # what a resume must match (budget aside)
             "trainer": asdict(self.state),
             "optimizer": scalars,
@@ -573,7 +569,7 @@ def _read_checkpoint(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
         doc = json.loads(str(arrays.pop("state_json")))
-        if doc.get("format") != "coevo-checkpoint/1":
+        if doc.get("format") != CHECKPOINT_FORMAT:
             raise ValueError("not a coevo checkpoint")
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
         raise ValueError(f"{path}: cannot read the checkpoint ({type(exc).__name__}); the file is cut or corrupt") from None

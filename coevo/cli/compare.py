@@ -23,22 +23,14 @@ def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, 
 
     run = load_run(run_dir, entry, what="")
     arch, chosen, rdir, cfg = run.archive, run.entry, run.run_dir, run.config
-    spent = {"generations": 0, "evaluations": 0, "env_steps": 0}
-    mpath = rdir / METRICS_FILE
-    if mpath.is_file():
-        lines = [l for l in mpath.read_text(errors="replace").splitlines() if l.strip()]
-        records = []
-        for line in lines:  # a cut or garbled line (a killed run) is passed over
-            try:
-                records.append(json.loads(line))
-            except ValueError:
-                pass
-        if records:
-            last = records[-1]
-            spent = {"generations": last["generation"] + 1, "evaluations": last["total_evaluations"],
-                     "env_steps": last["total_env_steps"]}
-    from coevo.rundir import read_provenance
+    from coevo.rundir import read_metrics, read_provenance
 
+    spent = {"generations": 0, "evaluations": 0, "env_steps": 0}
+    records = read_metrics(rdir) if (rdir / METRICS_FILE).is_file() else []  # a cut last line is skipped
+    if records:
+        last = records[-1]
+        spent = {"generations": last["generation"] + 1, "evaluations": last["total_evaluations"],
+                 "env_steps": last["total_env_steps"]}
     made = read_provenance(rdir)
     row = {
         "run": str(run_dir),

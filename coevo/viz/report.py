@@ -61,27 +61,6 @@ Progress = Callable[[str, int, int], None]
 # --------------------------------------------------------------------------- inputs
 
 
-def load_metrics(run_dir: Path) -> list[dict[str, Any]]:
-    """The run's ``metrics.jsonl`` records (a last line cut short by a kill is skipped)."""
-    from coevo.trainer import METRICS_FILE
-
-    path = Path(run_dir) / METRICS_FILE
-    if not path.is_file():
-        raise ValueError(f"{run_dir}: not a run directory (no {METRICS_FILE})")
-    lines = path.read_text().splitlines()
-    out = []
-    for k, line in enumerate(lines):
-        if not line.strip():
-            continue
-        try:
-            out.append(json.loads(line))
-        except ValueError:
-            if k == len(lines) - 1:
-                break
-            raise ValueError(f"{path}: line {k + 1} is not JSON") from None
-    return out
-
-
 def spread(items: Sequence[Any], at_most: int | None) -> list[Any]:
     """At most ``at_most`` of ``items``, evenly spread over them (all if None)."""
     if at_most is None or at_most >= len(items):
@@ -156,7 +135,9 @@ def build_report(
         if s not in SUITE_NAMES:
             raise ValueError(f"--evaluate-suite {s!r}: unknown; known: {', '.join(SUITE_NAMES)}")
     lower, upper = bounds_arrays(cfg)
-    records = load_metrics(run_dir)
+    from coevo.rundir import read_metrics
+
+    records = read_metrics(run_dir)
     arch, names, _ = load_archive(run_dir)
     chosen = arch.select(entry) if arch.entries else None
     out.mkdir(parents=True, exist_ok=True)
