@@ -121,6 +121,10 @@ class TrainingConfig(_Model):
     validation_terrains: TerrainList | None = Field(None, description="Explicit validation terrains; overrides validation_suite.")
     validate_from: int = Field(0, ge=0, description="First generation that validates (study: 2500 of 5000).")
     validate_every: int = Field(1, ge=1, description="Validate every n generations from validate_from.")
+    validation_steps: int | None = Field(
+        None, ge=1, le=1_000_000,
+        description="Control steps of a validation episode (None: env.episode_steps, the study's); the test yardstick is 1000.",
+    )
     envs_per_generation: int = Field(
         1, ge=1, le=1000, description="Environments of E each individual is scored on per generation (mean return); study: 1."
     )

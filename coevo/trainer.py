@@ -187,6 +187,7 @@ class Trainer:
         self.schedule = SCHEDULES.get(config.training.schedule)
         self.env_kwargs = config.env.env_kwargs()
         self.episode_steps = config.env.episode_steps
+        self.validation_steps = config.training.validation_steps or config.env.episode_steps
         all_train = terrain_list(config.training.suite, config.training.terrains)
         t = config.training
         if t.validation_terrains or t.validation_suite:
@@ -233,12 +234,12 @@ class Trainer:
         return weights, prepared
 
     def _episodes(self, weights: np.ndarray, morph: np.ndarray, simulate: np.ndarray,
-                  terrain_seeds: list[tuple[str, int]]) -> "_Episodes":
-        """The simulated individuals' episodes on each ``(terrain, seed)``."""
+                  terrain_seeds: list[tuple[str, int]], steps: int) -> "_Episodes":
+        """The simulated individuals' ``steps``-step episodes on each ``(terrain, seed)``."""
         jobs, where = [], []
         for i in np.flatnonzero(simulate):
             for j, (terrain, seed) in enumerate(terrain_seeds):
-                jobs.append(Job(morph[i], weights[i], terrain, seed, self.env_kwargs, self.episode_steps))
+                jobs.append(Job(morph[i], weights[i], terrain, seed, self.env_kwargs, steps))
                 where.append((i, j))
         results = self.evaluator.map(jobs)
         out = _Episodes(np.zeros((len(weights), len(terrain_seeds))), np.full((len(weights), len(terrain_seeds)), np.nan),
@@ -290,7 +291,7 @@ class Trainer:
         seeds = [int_seed(child_seed(self.root, _EPISODES, st.generation))] + [
             int_seed(child_seed(self.root, _EPISODES, st.generation, j)) for j in range(1, k)
         ]
-        train = self._episodes(weights, prep.simulate_morph, prep.simulate, list(zip(envs, seeds)))
+        train = self._episodes(weights, prep.simulate_morph, prep.simulate, list(zip(envs, seeds)), self.episode_steps)
         n_eval, n_steps = train.n, train.steps
         returns = train.returns.mean(axis=1)  # k = 1: the one episode's return
         values = np.asarray(self.handler.objective(returns, prep), dtype=np.float64)
@@ -308,7 +309,7 @@ class Trainer:
             vs = [(v, self._val_seed[v]) for v in st.val_envs]
             one = np.zeros(len(genomes), dtype=bool)
             one[best] = bool(prep.simulate[best])
-            val = self._episodes(weights, prep.simulate_morph, one, vs)
+            val = self._episodes(weights, prep.simulate_morph, one, vs, self.validation_steps)
             n_eval, n_steps = n_eval + val.n, n_steps + val.steps
             # score each validation return as the handler scores a return (return − penalty)
             per_env = np.asarray(self.handler.score(val.returns[best], _repeat(prep, best, len(vs))), dtype=np.float64)

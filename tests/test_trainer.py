@@ -79,6 +79,30 @@ def test_validation_window(tmp_path: Path):
     assert all(e.generation in (2, 4) for e in tr.archive.entries)
 
 
+def test_validation_steps_set_the_validation_episodes_only(tmp_path: Path):
+    """Longer validation episodes change what the archive sees, never the search:
+    the training returns are those of a run without them, and each entry's stored
+    scores replay at the validation length."""
+    from coevo.evaluation.suite import score_entry
+
+    steps = ("budget.generations=4", "env.stall_window=null", "env.flip_threshold=null")
+    plain = make(tmp_path / "p", *steps)
+    plain.run()
+    longer = make(tmp_path / "l", *steps, "training.validation_steps=30")
+    longer.run()
+    a, b = records(tmp_path / "p"), records(tmp_path / "l")
+    assert [r["best"] for r in a] == [r["best"] for r in b]
+    assert [r["mean"] for r in a] == [r["mean"] for r in b]
+    # nothing ends early: a validation episode is 30 steps on each of V's 2 terrains, training's 12
+    assert [r["env_steps"] for r in b] == [r["env_steps"] + 2 * (30 - 12) for r in a]
+    cfg, entry = longer.config, longer.archive.entries[-1]
+    for t, want in entry.scores.items():
+        (again,) = score_entry(entry.morphology, entry.weights, [t], env_kwargs=cfg.env.env_kwargs(),
+                               episode_steps=30, seeds=[longer._val_seed[t]], penalty=entry.penalty,
+                               evaluator=longer.evaluator)
+        assert again.score == want and again.steps == [30], t
+
+
 def test_schedules(tmp_path: Path):
     terrains = ["flat", "rough:block_size=3,floor_height=0.2", "rough:block_size=4,floor_height=0.3"]
     base = dict(BASE, training={"terrains": terrains, "validate_from": 100})
