@@ -84,7 +84,7 @@ class Archive:
     def select(self, which: str | int = "last") -> ArchiveEntry:
         """``last`` (the generalist: the last entry), ``best`` (highest score), or an index."""
         if not self.entries:
-            raise ValueError("the archive is empty: no individual was validated yet")
+            raise ValueError("the archive is empty: no validated individual has entered it yet")
         if which == "last":
             return self.entries[-1]
         if which == "best":

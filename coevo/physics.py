@@ -72,6 +72,17 @@ from coevo import morphology as morph
 from coevo.lru import Lru
 from coevo.terrains.base import TerrainData
 
+
+
+def _drop_mujoco_warning(message: str) -> None:
+    """MuJoCo's run-time warnings (an unstable simulation, a full contact buffer)
+    are read from each ``MjData.warning`` counter, which ends the episode as
+    ``non_finite``; the default handler would also print each and append it to
+    ``MUJOCO_LOG.TXT`` in the user's working directory, a file nothing reads."""
+
+
+mujoco.set_mju_user_warning(_drop_mujoco_warning)  # every process that simulates imports this module
+
 ANT_V5_HEALTHY_Z_RANGE = (0.2, 1.0)
 """Ant-v5's default healthy z range, metres."""
 

@@ -42,6 +42,7 @@ def files_of(d: Path) -> dict[str, bytes]:
     ("constraints.alpha=inf", "constraints.alpha"),
     ("training.terrains=[]", "training.terrains"),
     ("morphology.length=[0.1,inf]", "morphology.length"),
+    ("morphology.length=[1e-9,1e-8]", "morphology.length"),  # bodies MuJoCo cannot build
 ])
 def test_values_that_used_to_crash_or_make_nonsense(tmp_path: Path, setting: str, needle: str):
     out = tmp_path / "run"
@@ -159,3 +160,36 @@ def test_compare_passes_over_a_cut_metrics_line(done: Path, tmp_path: Path):
     m.write_text(m.read_text() + '{"generation": 2, "tot')
     p = coevo("compare", str(run), "--no-evaluate", "--json")
     assert json.loads(p.stdout)["runs"][0]["generations"] == 2
+
+
+@pytest.mark.parametrize("command", ["train", "report", "render", "render-terrain"])
+def test_an_output_under_a_file_is_one_line(done: Path, tmp_path: Path, command: str):
+    """``--out`` below a regular file cannot be created: one line naming it, before any work."""
+    blocker = tmp_path / "afile"
+    blocker.write_bytes(b"keep")
+    args = {
+        "train": ["train", "--config", str(write_tiny(tmp_path)), "--out", str(blocker / "run"), "-q"],
+        "report": ["report", str(done), "--out", str(blocker / "rep"), "--no-evaluate", "-q"],
+        "render": ["render", "--archive", str(done), "--out", str(blocker / "x.gif")],
+        "render-terrain": ["render-terrain", "flat", "--out", str(blocker / "x.png")],
+    }[command]
+    p = coevo(*args, check=False)
+    refused(p, str(blocker))
+    assert blocker.read_bytes() == b"keep"
+
+
+def test_mujoco_writes_no_log_into_the_working_directory(tmp_path: Path):
+    """A blow-up is read from MjData's warning counters (it ends the episode as
+    non_finite); MuJoCo's default handler would also append it to MUJOCO_LOG.TXT in
+    the working directory and print it."""
+    import subprocess
+    import sys
+
+    code = ("import coevo.physics, mujoco\n"
+            "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><body><freejoint/><geom size=\".1\"/>"
+            "</body></worldbody></mujoco>')\n"
+            "d = mujoco.MjData(m); d.qvel[:] = 1e200; mujoco.mj_step(m, d)\n"
+            "assert d.warning[mujoco.mjtWarning.mjWARN_BADQVEL].number == 1\n")
+    p = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout == "" and list(tmp_path.iterdir()) == []

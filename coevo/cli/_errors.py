@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
+from pathlib import Path
 from typing import Iterator
 
 import typer
@@ -42,6 +43,22 @@ def write_errors() -> Iterator[None]:
         yield
     except OSError as exc:
         raise fail(_os_error(exc) + " (what was saved before is intact)") from None
+
+
+def writable_dir(path: Path, label: str) -> Path:
+    """``path`` as a directory the command can write in, created if missing
+    (ValueError starting with ``label``, e.g. ``--out x/y.gif``, otherwise), checked
+    before any work is done."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        blocker = next((p for p in [path, *path.parents] if p.exists() and not p.is_dir()), path)
+        raise ValueError(f"{label}: {blocker} is a file, not a directory") from None
+    except PermissionError:
+        raise ValueError(f"{label}: permission denied (cannot create {path})") from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise ValueError(f"{label}: {path} is not writable")
+    return path
 
 
 def _os_error(exc: OSError) -> str:

@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from coevo.cli._errors import fail, user_errors
+from coevo.cli._errors import fail, user_errors, writable_dir
 
 EXIT_NO_GL = 3
 """Exit status when no offscreen OpenGL backend works (bad input exits 2)."""
@@ -46,6 +46,7 @@ def render(
         from coevo.viz.report import episode_seeds
 
         video.check_video_path(out, width, height)
+        writable_dir(out.parent, f"--out {out}")
         if seed is not None and not 0 <= seed < 2**32:
             raise ValueError(f"--seed must be in 0..{2**32 - 1} (got {seed})")
         run = load_run(archive, entry)

@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from coevo.cli._errors import fail, require_mujoco, user_errors
+from coevo.cli._errors import fail, require_mujoco, user_errors, writable_dir
 
 
 def report(
@@ -35,6 +35,9 @@ def report(
     require_mujoco()
     with user_errors():
         from coevo.viz.report import build_report
+
+        if out is not None:
+            writable_dir(out, f"--out {out}")
 
         kwargs = dict(out_dir=out, entry=entry, evaluate=evaluate, evaluate_suites=tuple(evaluate_suite), workers=workers,
                       episodes=episodes, max_envs=max_envs, body=body)

@@ -9,7 +9,7 @@ from typing import Optional
 
 import typer
 
-from coevo.cli._errors import fail, require_mujoco, user_errors, write_errors
+from coevo.cli._errors import fail, require_mujoco, user_errors, write_errors, writable_dir
 
 
 MAX_WORKERS = 4096
@@ -73,6 +73,11 @@ def train(
                 cfg = load_config(config, overrides)
                 run_dir = out or _default_out()
                 check_new_run_dir(run_dir)
+                if cfg.encoder.kind != "fixed":  # the fixed encoder's body ignores the bounds
+                    from coevo.morphology import check_smallest_body_builds
+
+                    check_smallest_body_builds(cfg.morphology)
+                writable_dir(run_dir, f"--out {run_dir}")
                 lock = RunLock(run_dir).acquire()
                 trainer = Trainer(cfg, run_dir, evaluator=evaluator)
                 trainer.start()
@@ -156,6 +161,9 @@ def _summary(trainer, reason: str) -> None:
         e = trainer.archive.entries[-1]
         c.print(f"generalist: archive entry {e.index} from generation {e.generation}, score g = {e.score:.2f} "
                 f"over {len(e.scores)} environment(s)")
+    elif st.generation <= trainer.config.training.validate_from:
+        c.print(f"the archive is empty: validation starts at generation {trainer.config.training.validate_from}")
     else:
-        c.print("no individual was validated yet: the archive is empty")
+        c.print("the archive is empty: no validated individual had a finite score "
+                "(each failed to build, blew up or was not simulated)")
     c.print(f"run directory: {trainer.run_dir}")
