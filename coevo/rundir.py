@@ -13,6 +13,8 @@ over what is not a run, and a record of what made it.
   or resume to ``<run>/provenance.json``; `version_changes` compares a run's
   first record with this process.
 - `clean_stale_temp_files`: temp files of atomic writes cut by a kill.
+- `load_run_config`, `load_run`: a finished or running run's config and an entry
+  of its archive, which ``evaluate``, ``render``, ``compare`` and ``report`` start from.
 """
 
 from __future__ import annotations
@@ -22,13 +24,22 @@ import os
 import platform
 import sys
 from datetime import datetime, timezone
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from coevo.archive import ARCHIVE_JSON, ARCHIVE_NPZ
+
+if TYPE_CHECKING:
+    from coevo.config import RunConfig
+
+CONFIG_FILE = "config.yaml"
+METRICS_FILE = "metrics.jsonl"
+CHECKPOINT_FILE = "checkpoint.npz"
 LOCK_FILE = ".lock"
 PROVENANCE_FILE = "provenance.json"
-RUN_FILES = {"config.yaml", "metrics.jsonl", "archive.json", "archive.npz", "checkpoint.npz", PROVENANCE_FILE,
-             LOCK_FILE, "MUJOCO_LOG.TXT"}
+RUN_FILES = {CONFIG_FILE, METRICS_FILE, ARCHIVE_JSON, ARCHIVE_NPZ, CHECKPOINT_FILE, PROVENANCE_FILE, LOCK_FILE,
+             "MUJOCO_LOG.TXT"}  # MuJoCo's log: earlier versions of coevo let it write one there
 """What ``coevo train`` writes into a run directory before its first checkpoint."""
 
 BIT_PACKAGES = ("mujoco", "numpy", "gymnasium", "cma")
@@ -73,19 +84,52 @@ class RunLock:
         self.release()
 
 
-def check_new_run_dir(run_dir: Path, what: str = "--out") -> None:
+def load_run_config(run_dir: Path, overrides: list[str] | None = None, what: str = "") -> "RunConfig":
+    """The resolved config a run saved (``config.yaml`` in ``run_dir``), with
+    ``overrides`` (``key=value``); ``what`` (the caller's name for the argument,
+    e.g. a CLI flag) starts the error (a ConfigError) when it is not a run."""
+    from coevo.config import ConfigError, load_config, read_config_file
+
+    cfg_path = Path(run_dir) / CONFIG_FILE
+    if not cfg_path.is_file():
+        raise ConfigError(f"{what + ' ' if what else ''}{run_dir}: not a run directory (no {CONFIG_FILE})")
+    return load_config(base=read_config_file(cfg_path), overrides=overrides)
+
+
+@dataclass(frozen=True)
+class LoadedRun:
+    """An archive entry and the run it came from (``load_run``)."""
+
+    archive: Any  # coevo.archive.Archive
+    entry: Any  # its selected ArchiveEntry
+    param_names: list[str]
+    run_dir: Path
+    config: "RunConfig"
+
+
+def load_run(path: Path, entry: str | int = "last", what: str = "") -> LoadedRun:
+    """An archive entry (``last``: the generalist, ``best`` or an index) and its run,
+    from a run directory or its ``archive.json``; ``what`` starts the errors."""
+    from coevo.archive import load_archive
+
+    arch, names, run_dir = load_archive(Path(path))
+    config = load_run_config(run_dir, what=what)
+    return LoadedRun(arch, arch.select(entry), names, run_dir, config)
+
+
+def check_new_run_dir(run_dir: Path, what: str = "") -> None:
     """Refuse a ``run_dir`` that exists and holds anything but a fresh run's files
     (a run with a checkpoint is resumed, not started again)."""
     run_dir = Path(run_dir)
     if not run_dir.exists():
         return
     if not run_dir.is_dir():
-        raise ValueError(f"{what} {run_dir}: not a directory")
+        raise ValueError(f"{what + ' ' if what else ''}{run_dir}: not a directory")
     if (run_dir / "checkpoint.npz").exists():
-        raise FileExistsError(f"{what} {run_dir}: a run is already there; use --resume {run_dir}")
+        raise FileExistsError(f"{what + ' ' if what else ''}{run_dir}: a run is already there; resume it instead")
     other = sorted(p.name for p in run_dir.iterdir() if p.name not in RUN_FILES and not _temp_file(p.name))
     if other:
-        raise FileExistsError(f"{what} {run_dir}: not empty and not a coevo run (holds {', '.join(other[:3])}"
+        raise FileExistsError(f"{what + ' ' if what else ''}{run_dir}: not empty and not a coevo run (holds {', '.join(other[:3])}"
                               f"{', ...' if len(other) > 3 else ''}); choose a new or empty directory")
 
 
@@ -107,8 +151,6 @@ def clean_stale_temp_files(run_dir: Path) -> list[str]:
 def read_metrics(run_dir: Path) -> list[dict[str, Any]]:
     """The run's ``metrics.jsonl`` records; a last line cut short by a kill is skipped,
     a garbled line before it is a ValueError naming the line."""
-    from coevo.trainer import METRICS_FILE
-
     path = Path(run_dir) / METRICS_FILE
     if not path.is_file():
         raise ValueError(f"{run_dir}: not a run directory (no {METRICS_FILE})")

@@ -36,76 +36,17 @@ from typing import Any, Callable
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from coevo.archive import Archive, ArchiveEntry, Partition, atomic_write_bytes, npz_bytes, save_archive
+from coevo.archive import Archive, ArchiveEntry, Partition, atomic_write_bytes, save_archive
+from coevo.checkpoint import check_resumable, read_checkpoint, records_before, write_checkpoint
 from coevo.config import RunConfig, dump_config
 from coevo.controller import N_PARAMS
 from coevo.evaluation.pool import Job, LocalEvaluator
 from coevo.morphology import PARAM_NAMES
 from coevo.normalisation import ObsStats, fold
+from coevo.rundir import CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, load_run_config
 from coevo.schedules import SCHEDULES
-
-CONFIG_FILE = "config.yaml"
-METRICS_FILE = "metrics.jsonl"
-CHECKPOINT_FILE = "checkpoint.npz"
-CHECKPOINT_FORMAT = "coevo-checkpoint/1"
-
-# spawn keys of the root SeedSequence, one per component
-_INIT, _OPTIMIZER, _EPISODES, _SCHEDULE, _VALIDATION = range(5)
-
-
-def child_seed(root: np.random.SeedSequence, *key: int) -> np.random.SeedSequence:
-    """The child of ``root`` at ``spawn_key = key`` (``root.spawn()`` addresses children the same way)."""
-    return np.random.SeedSequence(root.entropy, spawn_key=tuple(root.spawn_key) + tuple(key))
-
-
-def int_seed(ss: np.random.SeedSequence) -> int:
-    return int(ss.generate_state(1, dtype=np.uint32)[0])
-
-
-def bounds_arrays(config: RunConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Lower and upper bounds ``(16,)`` in ``PARAM_NAMES`` order, metres."""
-    return config.morphology.lower, config.morphology.upper
-
-
-def terrain_list(suite: str | None, terrains: list[str] | None) -> list[str]:
-    """Canonical terrain names of a suite or an explicit list."""
-    from coevo.terrains import get_suite, make_terrain
-
-    specs = list(terrains) if terrains else list(get_suite(suite))
-    return [make_terrain(s).name for s in specs]
-
-
-def load_run_config(run_dir: Path, what: str = "--archive", overrides: list[str] | None = None) -> RunConfig:
-    """The resolved config a run saved (``config.yaml`` in ``run_dir``), with
-    ``--set`` ``overrides``; ``what`` names the argument in the error (a ConfigError)."""
-    from coevo.config import ConfigError, load_config, read_config_file
-
-    cfg_path = Path(run_dir) / CONFIG_FILE
-    if not cfg_path.is_file():
-        raise ConfigError(f"{what + ' ' if what else ''}{run_dir}: not a run directory (no {CONFIG_FILE})")
-    return load_config(base=read_config_file(cfg_path), overrides=overrides)
-
-
-@dataclass(frozen=True)
-class LoadedRun:
-    """What ``evaluate``, ``render`` and ``compare`` start from (``load_run``)."""
-
-    archive: Any  # coevo.archive.Archive
-    entry: Any  # its selected ArchiveEntry
-    param_names: list[str]
-    run_dir: Path
-    config: RunConfig
-
-
-def load_run(path: Path, entry: str | int = "last", what: str = "--archive") -> LoadedRun:
-    """An archive entry and the run it came from, from a run directory or its
-    ``archive.json``; ``what`` names the argument in errors."""
-    from coevo.archive import load_archive
-
-    arch, names, run_dir = load_archive(Path(path))
-    config = load_run_config(run_dir, what)
-    return LoadedRun(arch, arch.select(entry), names, run_dir, config)
-
+from coevo.seeding import EPISODES, INIT, OPTIMIZER, SCHEDULE, VALIDATION, child_seed, int_seed
+from coevo.terrains.suites import terrain_list
 
 @dataclass
 class TrainerState:
@@ -178,7 +119,7 @@ class Trainer:
         self.config = config
         self.run_dir = Path(run_dir)
         self.root = np.random.SeedSequence(config.seed)
-        self.lower, self.upper = bounds_arrays(config)
+        self.lower, self.upper = config.morphology.lower, config.morphology.upper
         self.encoder = build_encoder(config.encoder, self.lower, self.upper)
         self.handler = build_handler(config.constraints)
         if hasattr(self.handler, "check_encoder"):
@@ -197,7 +138,7 @@ class Trainer:
         if t.schedule == "fixed" and not t.fixed_index < len(all_train):
             raise ValueError(f"training.fixed_index must be in [0, {len(all_train)}) (got {t.fixed_index})")
         # validation seeds are fixed per environment, so g is comparable across generations
-        self._val_seed = {name: int_seed(child_seed(self.root, _VALIDATION, k)) for k, name in enumerate(all_val)}
+        self._val_seed = {name: int_seed(child_seed(self.root, VALIDATION, k)) for k, name in enumerate(all_val)}
         self.state = TrainerState(train_envs=all_train, val_envs=all_val)
         self.obs_stats = ObsStats()
         self.archive = Archive()
@@ -209,18 +150,18 @@ class Trainer:
     # ------------------------------------------------------------------ set-up
 
     def _new_optimizer(self, phase: int):
-        rng = np.random.default_rng(child_seed(self.root, _INIT, phase))
+        rng = np.random.default_rng(child_seed(self.root, INIT, phase))
         g = self.config.genome
         x0 = rng.uniform(g.init_low, g.init_high, self.n_genes)
         from coevo.strategies import from_config
 
-        return from_config(self.config.optimizer, x0, seed=child_seed(self.root, _OPTIMIZER, phase))
+        return from_config(self.config.optimizer, x0, seed=child_seed(self.root, OPTIMIZER, phase))
 
     def start(self) -> None:
         """Create the run directory and write the resolved config."""
         self.run_dir.mkdir(parents=True, exist_ok=True)
         if (self.run_dir / CHECKPOINT_FILE).exists():
-            raise FileExistsError(f"--out {self.run_dir}: a run is already there; use --resume {self.run_dir}")
+            raise FileExistsError(f"{self.run_dir}: a run is already there; resume it")
         atomic_write_bytes(self.run_dir / CONFIG_FILE, dump_config(self.config).encode())
         (self.run_dir / METRICS_FILE).write_text("")
         save_archive(self.archive, self.run_dir, list(PARAM_NAMES))
@@ -275,7 +216,7 @@ class Trainer:
         k = cfg.training.envs_per_generation
         envs = [
             st.train_envs[self.schedule(
-                st.phase_generation * k + j, len(st.train_envs), seed=child_seed(self.root, _SCHEDULE, st.phase),
+                st.phase_generation * k + j, len(st.train_envs), seed=child_seed(self.root, SCHEDULE, st.phase),
                 fixed_index=cfg.training.fixed_index,
             )] for j in range(k)
         ]
@@ -288,8 +229,8 @@ class Trainer:
         norm = self._obs_norm()
         if norm is not None:  # the controller that runs: the statistics folded into layer 1
             weights = fold(weights, *norm)
-        seeds = [int_seed(child_seed(self.root, _EPISODES, st.generation))] + [
-            int_seed(child_seed(self.root, _EPISODES, st.generation, j)) for j in range(1, k)
+        seeds = [int_seed(child_seed(self.root, EPISODES, st.generation))] + [
+            int_seed(child_seed(self.root, EPISODES, st.generation, j)) for j in range(1, k)
         ]
         train = self._episodes(weights, prep.simulate_morph, prep.simulate, list(zip(envs, seeds)), self.episode_steps)
         n_eval, n_steps = train.n, train.steps
@@ -466,27 +407,11 @@ class Trainer:
     # ------------------------------------------------------------------ checkpoint
 
     def save_checkpoint(self) -> None:
-        """One ``.npz`` (no pickle), written to a temp file, fsynced and renamed."""
+        """Write ``checkpoint.npz`` atomically (``coevo.checkpoint``)."""
         self.state.obs_stats = self.obs_stats.to_json() if self.config.obs_norm.enabled else None
-        opt_state = self.optimizer.state_dict()
-        arrays: dict[str, np.ndarray] = {}
-        scalars: dict[str, Any] = {}
-        for k, v in opt_state.items():
-            if isinstance(v, np.ndarray):
-                arrays[f"opt.{k}"] = v
-            else:
-                scalars[k] = v
-        for k, v in self.archive.arrays().items():
-            arrays[f"archive.{k}"] = v
-        doc = {
-            "format": CHECKPOINT_FORMAT,
-            "config": self.config.model_dump(mode="json"),  # what a resume must match (budget aside)
-            "trainer": asdict(self.state),
-            "optimizer": scalars,
-            "archive": self.archive.to_json(list(PARAM_NAMES)),
-        }
-        arrays["state_json"] = np.array(json.dumps(doc, allow_nan=True))
-        atomic_write_bytes(self.run_dir / CHECKPOINT_FILE, npz_bytes(arrays))
+        write_checkpoint(self.run_dir / CHECKPOINT_FILE, config=self.config.model_dump(mode="json"),
+                         trainer=asdict(self.state), optimizer=self.optimizer.state_dict(), archive=self.archive,
+                         param_names=list(PARAM_NAMES))
 
     @classmethod
     def resume(cls, run_dir: Path, *, workers: int = 1, overrides: list[str] | None = None, evaluator: Any = None) -> "Trainer":
@@ -499,54 +424,27 @@ class Trainer:
         run_dir = Path(run_dir)
         for o in overrides or []:
             if not o.strip().startswith("budget."):
-                raise ConfigError(f"--set {o}: with --resume only budget.* can change")
-        config = load_run_config(run_dir, "--resume", overrides)
-        ck = run_dir / CHECKPOINT_FILE
-        if not ck.is_file():
-            raise FileNotFoundError(f"--resume {run_dir}: no {CHECKPOINT_FILE}, nothing to resume (nothing was changed)")
-        arrays, doc = _read_checkpoint(ck)
-        if "config" in doc:
-            _check_resumable(doc["config"], config.model_dump(mode="json"))
+                raise ConfigError(f"{o}: a resumed run may change only budget.*")
+        config = load_run_config(run_dir, overrides)
+        if not (run_dir / CHECKPOINT_FILE).is_file():
+            raise FileNotFoundError(f"{run_dir}: no {CHECKPOINT_FILE}, nothing to resume (nothing was changed)")
+        ck = read_checkpoint(run_dir / CHECKPOINT_FILE)
+        if ck.config is not None:
+            check_resumable(ck.config, config.model_dump(mode="json"), CONFIG_FILE)
         trainer = cls(config, run_dir, workers=workers, evaluator=evaluator)
-        st = TrainerState(**doc["trainer"])
-        opt_state = dict(doc["optimizer"])
-        arch_arrays = {}
-        for k, v in arrays.items():
-            if k.startswith("opt."):
-                opt_state[k[4:]] = v
-            elif k.startswith("archive."):
-                arch_arrays[k[8:]] = v
-        trainer.optimizer = from_state(opt_state)
-        trainer.archive = Archive.from_parts(doc["archive"], arch_arrays)
-        trainer.state = st
+        trainer.optimizer = from_state(ck.optimizer)
+        trainer.archive = ck.archive
+        trainer.state = st = TrainerState(**ck.trainer)
         if st.obs_stats is not None:
             trainer.obs_stats = ObsStats.from_json(st.obs_stats)
         if st.finished and trainer.budget_reason_unfinished() is None:
             st.finished, st.stop_reason = False, None  # the budget was extended
         # metrics past the checkpoint belong to generations that will be re-run
-        mpath = run_dir / METRICS_FILE
-        keep, seen, bad = [], [], []
-        if mpath.is_file():
-            for k, line in enumerate(mpath.read_text(errors="replace").splitlines(), 1):
-                try:
-                    rec = json.loads(line)
-                    gen = int(rec["generation"])
-                except (ValueError, KeyError, TypeError):
-                    bad.append(k)  # a line cut by the kill, or garbled
-                    continue
-                if gen < trainer.state.generation and gen not in seen:
-                    keep.append(line)
-                    seen.append(gen)
-        missing = sorted(set(range(trainer.state.generation)) - set(seen))
-        trainer.notes = []
-        if missing:
-            trainer.notes.append(
-                f"{METRICS_FILE}: the records of {len(missing)} generation(s) before the checkpoint are missing or "
-                f"garbled (generation {missing[0]}{', ...' if len(missing) > 1 else ''}"
-                f"{'; line ' + str(bad[0]) if bad else ''}); the run goes on, those records stay missing")
+        keep, note = records_before(run_dir / METRICS_FILE, st.generation)
+        trainer.notes = [note] if note else []
         if overrides:  # only once everything loaded: a failed resume changes nothing
             atomic_write_bytes(run_dir / CONFIG_FILE, dump_config(config).encode())
-        atomic_write_bytes(mpath, "".join(l + "\n" for l in keep).encode())
+        atomic_write_bytes(run_dir / METRICS_FILE, "".join(l + "\n" for l in keep).encode())
         save_archive(trainer.archive, run_dir, list(PARAM_NAMES))
         return trainer
 
@@ -560,42 +458,3 @@ class Trainer:
             return self.budget_reason()
         finally:
             self.state.finished = saved
-
-
-def _read_checkpoint(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    """The checkpoint's arrays and its JSON document; a cut or foreign file is one line."""
-    import zipfile
-
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-        doc = json.loads(str(arrays.pop("state_json")))
-        if doc.get("format") != CHECKPOINT_FORMAT:
-            raise ValueError("not a coevo checkpoint")
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
-        raise ValueError(f"{path}: cannot read the checkpoint ({type(exc).__name__}); the file is cut or corrupt") from None
-    return arrays, doc
-
-
-def _check_resumable(saved: dict[str, Any], now: dict[str, Any]) -> None:
-    """A resume continues the run the checkpoint was made with: any change outside
-    ``budget`` is refused, and so is a budget below the checkpoint's."""
-    from coevo.config import ConfigError
-
-    def flat(d: Any, prefix: str = "") -> dict[str, Any]:
-        if isinstance(d, dict):
-            out: dict[str, Any] = {}
-            for k, v in d.items():
-                out.update(flat(v, f"{prefix}{k}."))
-            return out
-        return {prefix[:-1]: d}
-
-    a, b = flat(saved), flat(now)
-    for key in sorted(set(a) | set(b)):
-        if key.startswith("budget."):
-            old, new = a.get(key), b.get(key)
-            if old is not None and new is not None and new < old or old is None and new is not None:
-                raise ConfigError(f"{key}: a resume may only extend the budget ({old} -> {new}); nothing was changed")
-        elif a.get(key) != b.get(key):
-            raise ConfigError(f"{key}: {CONFIG_FILE} says {b.get(key)!r} but the checkpoint was made with "
-                              f"{a.get(key)!r}; a resume continues the same run (only budget.* may change)")

@@ -79,7 +79,8 @@ def test_evaluate_reports_distances_and_replays_for_other_lengths(tiny_run: Path
     """Distance walked per episode and in the summary; --steps replays a longer episode
     (the run's are 25 steps), whose first 25 steps are the run's episode."""
     from coevo.evaluation.rollout import rollout
-    from coevo.trainer import child_seed, int_seed, load_run
+    from coevo.rundir import load_run
+    from coevo.seeding import child_seed, int_seed
 
     args = ("evaluate", "--archive", str(tiny_run), "--terrain", "flat", "--json")
     short = json.loads(coevo(*args).stdout)
@@ -105,7 +106,8 @@ def test_evaluate_gives_the_reference_episodes_whatever_the_threads(tiny_run: Pa
     """coevo evaluate runs on the batched evaluator: its returns are the Gymnasium
     environment's (rollout) for the entry, seeds and settings, with 1 or 2 threads."""
     from coevo.evaluation.rollout import rollout
-    from coevo.trainer import child_seed, int_seed, load_run
+    from coevo.rundir import load_run
+    from coevo.seeding import child_seed, int_seed
 
     args = ("evaluate", "--archive", str(tiny_run), "--terrain", "rough:block_size=2,floor_height=0.3",
             "--episodes", "2", "--json")

@@ -49,7 +49,7 @@ def test_a_new_run_goes_only_where_nothing_else_is(tmp_path: Path):
         check_new_run_dir(tmp_path)
     (tmp_path / "notes.txt").unlink()
     (tmp_path / "checkpoint.npz").write_bytes(b"")
-    with pytest.raises(FileExistsError, match="--resume"):
+    with pytest.raises(FileExistsError, match="a run is already there"):
         check_new_run_dir(tmp_path)
     assert clean_stale_temp_files(tmp_path) == [".archive.npz.abc.tmp"]
     assert not (tmp_path / ".archive.npz.abc.tmp").exists()

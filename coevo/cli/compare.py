@@ -18,10 +18,10 @@ def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, 
     """One run's row: the generalist's scores per suite (evaluated once, cached in the
     run directory as ``evaluation-<suite>.json``) and what the run spent."""
     from coevo.evaluation.suite import TerrainScore, summarise
-    from coevo.trainer import METRICS_FILE, load_run
+    from coevo.rundir import METRICS_FILE, load_run
     from coevo.evaluation.cache import episode_seeds, evaluate_terrains, suite_terrains
 
-    run = load_run(run_dir, entry, what="")
+    run = load_run(run_dir, entry)
     arch, chosen, rdir, cfg = run.archive, run.entry, run.run_dir, run.config
     from coevo.rundir import read_metrics, read_provenance
 

@@ -35,9 +35,10 @@ def evaluate(
         from coevo.evaluation.cache import episode_seeds
         from coevo.evaluation.suite import score_entry, summarise
         from coevo.terrains import SUITES, get_suite, make_terrain
-        from coevo.trainer import load_run, terrain_list
+        from coevo.rundir import load_run
+        from coevo.terrains import terrain_list
 
-        run = load_run(archive, entry)
+        run = load_run(archive, entry, what="--archive")
         chosen, names, cfg = run.entry, run.param_names, run.config
         groups: dict[str, list[str]] = {}
         for s in suite:

@@ -41,7 +41,7 @@ def render(
         raise fail(str(exc), EXIT_NO_GL) from None
     with user_errors():
         from coevo.terrains import make_terrain
-        from coevo.trainer import load_run
+        from coevo.rundir import load_run
         from coevo.viz import video
         from coevo.viz.report import episode_seeds
 
@@ -49,7 +49,7 @@ def render(
         writable_dir(out.parent, f"--out {out}")
         if seed is not None and not 0 <= seed < 2**32:
             raise ValueError(f"--seed must be in 0..{2**32 - 1} (got {seed})")
-        run = load_run(archive, entry)
+        run = load_run(archive, entry, what="--archive")
         chosen, cfg = run.entry, run.config
         data = make_terrain(terrain)
         episode_seed = episode_seeds(cfg.seed, 1)[0] if seed is None else int(seed)

@@ -49,7 +49,8 @@ def train(
     try:
         with user_errors():
             from coevo.config import load_config
-            from coevo.rundir import RunLock, check_new_run_dir, clean_stale_temp_files, record_provenance, version_changes
+            from coevo.rundir import (CHECKPOINT_FILE, CONFIG_FILE, RunLock, check_new_run_dir, clean_stale_temp_files,
+                                      record_provenance, version_changes)
             from coevo.trainer import Trainer
 
             overrides = list(set_) + ([f"seed={seed}"] if seed is not None else [])
@@ -58,6 +59,12 @@ def train(
                     raise ValueError("--resume takes the run's own config: drop --config, --out and --seed")
                 if not resume.is_dir():
                     raise FileNotFoundError(f"--resume {resume}: no such run directory")
+                for o in set_:  # the library says the same without the flags
+                    if not o.strip().startswith("budget."):
+                        raise ValueError(f"--set {o}: with --resume only budget.* can change")
+                for name, why in ((CONFIG_FILE, "not a run directory"), (CHECKPOINT_FILE, "nothing to resume")):
+                    if not (resume / name).is_file():
+                        raise FileNotFoundError(f"--resume {resume}: no {name}, {why} (nothing was changed)")
                 lock = RunLock(resume).acquire()  # before anything in it is read or written
                 clean_stale_temp_files(resume)
                 trainer = Trainer.resume(resume, overrides=overrides, evaluator=evaluator)
@@ -72,7 +79,9 @@ def train(
             else:
                 cfg = load_config(config, overrides)
                 run_dir = out or _default_out()
-                check_new_run_dir(run_dir)
+                if (run_dir / CHECKPOINT_FILE).exists():
+                    raise FileExistsError(f"--out {run_dir}: a run is already there; use --resume {run_dir}")
+                check_new_run_dir(run_dir, "--out")
                 if cfg.encoder.kind != "fixed":  # the fixed encoder's body ignores the bounds
                     from coevo.morphology import check_smallest_body_builds
 

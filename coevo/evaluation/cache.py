@@ -30,10 +30,10 @@ def suite_terrains(name: str) -> list[str]:
 
 def episode_seeds(seed: int, episodes: int) -> list[int]:
     """The reset seeds ``coevo evaluate`` uses for ``episodes`` episodes of a run with ``seed``."""
-    from coevo.trainer import child_seed, int_seed
+    from coevo.seeding import EVALUATION, child_seed, int_seed
 
     root = np.random.SeedSequence(seed)
-    return [int_seed(child_seed(root, 100, k)) for k in range(episodes)]
+    return [int_seed(child_seed(root, EVALUATION, k)) for k in range(episodes)]
 
 
 # --------------------------------------------------------------------------- evaluation cache

@@ -54,7 +54,7 @@ from coevo.terrains.spec import (  # noqa: E402
     parse_terrain_spec,
     to_config,
 )
-from coevo.terrains.suites import SUITES, get_suite  # noqa: E402
+from coevo.terrains.suites import SUITES, get_suite, terrain_list  # noqa: E402
 
 __all__ = [
     "CELL",
@@ -71,5 +71,6 @@ __all__ = [
     "get_suite",
     "make_terrain",
     "parse_terrain_spec",
+    "terrain_list",
     "to_config",
 ]

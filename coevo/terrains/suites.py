@@ -61,3 +61,11 @@ SUITES.register(
 def get_suite(name: str) -> tuple[TerrainConfig, ...]:
     """The configs of a registered suite, in order; an unknown name lists the known ones."""
     return SUITES.get(name)
+
+
+def terrain_list(suite: str | None, terrains: list[str] | None) -> list[str]:
+    """Canonical terrain names of an explicit list of specs, else of a suite."""
+    from coevo.terrains.spec import make_terrain
+
+    specs = list(terrains) if terrains else list(get_suite(suite))
+    return [make_terrain(s).name for s in specs]

@@ -121,12 +121,13 @@ def build_report(
     """
     from coevo.archive import load_archive
     from coevo.morphology import DEFAULT_MORPHOLOGY
-    from coevo.trainer import bounds_arrays, load_run_config, terrain_list
+    from coevo.rundir import load_run_config
+    from coevo.terrains import terrain_list
     from coevo.viz import plots
 
     run_dir = Path(run_dir)
     out = Path(out_dir) if out_dir is not None else run_dir / "report"
-    cfg = load_run_config(run_dir, what="")
+    cfg = load_run_config(run_dir)
     if episodes < 1:
         raise ValueError(f"--episodes must be >= 1 (got {episodes})")
     if max_envs is not None and max_envs < 0:
@@ -134,7 +135,7 @@ def build_report(
     for s in evaluate_suites:
         if s not in SUITE_NAMES:
             raise ValueError(f"--evaluate-suite {s!r}: unknown; known: {', '.join(SUITE_NAMES)}")
-    lower, upper = bounds_arrays(cfg)
+    lower, upper = cfg.morphology.lower, cfg.morphology.upper
     from coevo.rundir import read_metrics
 
     records = read_metrics(run_dir)
@@ -271,7 +272,7 @@ def _made_with(run_dir: Path) -> str:
 
 
 def _stop_reason(run_dir: Path) -> str:
-    from coevo.trainer import CHECKPOINT_FILE
+    from coevo.rundir import CHECKPOINT_FILE
 
     try:
         with np.load(run_dir / CHECKPOINT_FILE, allow_pickle=False) as z:
