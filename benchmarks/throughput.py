@@ -67,9 +67,11 @@ from gymnasium.utils import seeding
 
 from coevo import controller, physics
 from coevo import morphology as M
-from coevo.evaluation.batch import BatchEvaluator, default_threads
+from coevo.evaluation.batch import BatchEvaluator
+from coevo.evaluation.contract import usable_cpus
 from coevo.evaluation.batch_pool import BatchPool
-from coevo.evaluation.pool import Job, run_job
+from coevo.evaluation.contract import Job
+from coevo.evaluation.pool import run_job
 
 STUDY = {"contact_cost_weight": 0.0, "healthy_reward": 0.0, "terminate_when_unhealthy": False}
 NO_TERMINATIONS = {**STUDY, "stall_window": None, "flip_threshold": None}
@@ -386,7 +388,7 @@ def main() -> None:
     ap.add_argument("--also-processes", type=int, nargs="*", default=[],
                     help="also the batch backend with these numbers of processes (warm), e.g. 2 per core")
     args = ap.parse_args()
-    cores = args.threads or default_threads()
+    cores = args.threads or usable_cpus()
 
     print("## Machine\n")
     print("| | |\n|---|---|")

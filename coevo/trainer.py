@@ -40,7 +40,8 @@ from coevo.archive import Archive, ArchiveEntry, Partition, atomic_write_bytes, 
 from coevo.checkpoint import check_resumable, read_checkpoint, records_before, write_checkpoint
 from coevo.config import RunConfig, dump_config
 from coevo.controller import N_PARAMS
-from coevo.evaluation.pool import Job, LocalEvaluator
+from coevo.evaluation.contract import Evaluator, Job
+from coevo.evaluation.pool import LocalEvaluator
 from coevo.morphology import PARAM_NAMES
 from coevo.normalisation import ObsStats, fold
 from coevo.rundir import CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, load_run_config
@@ -112,7 +113,7 @@ def _repeat(prep: Any, i: int, k: int) -> Any:
 class Trainer:
     """One run: ``Trainer(config, run_dir).run()``; ``Trainer.resume(run_dir).run()``."""
 
-    def __init__(self, config: RunConfig, run_dir: Path, *, workers: int = 1, evaluator: Any = None) -> None:
+    def __init__(self, config: RunConfig, run_dir: Path, *, workers: int = 1, evaluator: Evaluator | None = None) -> None:
         from coevo.constraints import build_handler
         from coevo.encoders import build_encoder
 
@@ -414,7 +415,7 @@ class Trainer:
                          param_names=list(PARAM_NAMES))
 
     @classmethod
-    def resume(cls, run_dir: Path, *, workers: int = 1, overrides: list[str] | None = None, evaluator: Any = None) -> "Trainer":
+    def resume(cls, run_dir: Path, *, workers: int = 1, overrides: list[str] | None = None, evaluator: Evaluator | None = None) -> "Trainer":
         """Rebuild a run from its directory (config, checkpoint, metrics).
 
         ``overrides`` may change only ``budget.*`` (to extend a run)."""

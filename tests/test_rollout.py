@@ -11,7 +11,8 @@ import pytest
 import coevo  # noqa: F401
 from coevo import controller as C
 from coevo import morphology as M
-from coevo.evaluation.rollout import EpisodeResult, rollout
+from coevo.evaluation.contract import EpisodeResult
+from coevo.evaluation.rollout import rollout
 
 STUDY = {"terminate_when_unhealthy": False, "healthy_reward": 0.0, "contact_cost_weight": 0.0}
 

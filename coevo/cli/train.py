@@ -36,9 +36,9 @@ def train(
     if not 0 <= workers <= MAX_WORKERS:
         raise fail(f"--workers must be 0 (one per core) or 1..{MAX_WORKERS} (got {workers})")
     from coevo.evaluation.backends import make_evaluator
-    from coevo.evaluation.pool import default_threads
+    from coevo.evaluation.contract import usable_cpus
 
-    cpus = default_threads()
+    cpus = usable_cpus()
     if backend != "ray" and workers > cpus:  # more local workers than CPUs only contend
         _warn(f"--workers {workers}: capped at {cpus}, the CPUs this process may run on")
         workers = cpus

@@ -8,15 +8,18 @@
 - ``ray``: ``RayEvaluator``, chunks of the population on Ray actors, locally or on a
   cluster (``address``); needs the ``ray`` extra.
 
-Every backend gives the same results for the same jobs. Each factory imports its
+Every backend gives the same results for the same jobs (``coevo.evaluation.contract``
+holds the interface and the one rule for ``workers=0``: one per usable CPU). This
+registry is the only place that knows the backends; each factory imports its
 evaluator when called, so importing this module stays cheap.
 """
 
 from __future__ import annotations
 
-import os
-from typing import Any
+import functools
+import importlib.util
 
+from coevo.evaluation.contract import Evaluator, worker_count
 from coevo.registry import Registry
 
 BACKENDS: Registry = Registry("backend")
@@ -26,15 +29,11 @@ class BackendUnavailable(ImportError):
     """A backend's optional dependency (or module) is missing; the message says what to do."""
 
 
-def _cores(workers: int) -> int:
-    return workers or (os.cpu_count() or 1)
-
-
 @BACKENDS("process", "Worker processes on this machine (workers: processes, 0 = one per core).")
-def _process(workers: int, address: str | None) -> Any:
+def _process(workers: int, address: str | None) -> Evaluator:
     from coevo.evaluation.pool import LocalEvaluator
 
-    return LocalEvaluator(_cores(workers))
+    return LocalEvaluator(worker_count(workers))
 
 
 BATCH_NEEDS = ("numba", "llvmlite")
@@ -53,7 +52,7 @@ def _unavailable(exc: ModuleNotFoundError) -> BackendUnavailable:
     return BackendUnavailable("the batch backend is not available in this version of coevo (no coevo.evaluation.batch)")
 
 
-def _import_batch() -> Any:
+def _import_batch():
     """``coevo.evaluation.batch``, or ``BackendUnavailable`` saying what is missing."""
     try:
         from coevo.evaluation import batch
@@ -63,11 +62,11 @@ def _import_batch() -> Any:
 
 
 @BACKENDS("batch", "Batched simulation with mujoco.batch on worker processes (workers: processes, 0 = one per core).")
-def _batch(workers: int, address: str | None) -> Any:
+def _batch(workers: int, address: str | None) -> Evaluator:
     from coevo.evaluation.batch_pool import BatchPool
 
     try:  # the workers import the batch path (numba and all); with 1 process, this one does
-        pool = BatchPool(_cores(workers))
+        pool = BatchPool(worker_count(workers))
         pool.start()
     except ModuleNotFoundError as exc:
         raise _unavailable(exc) from None
@@ -75,23 +74,37 @@ def _batch(workers: int, address: str | None) -> Any:
 
 
 @BACKENDS("batch-threads", "One mujoco.batch on threads of this process (workers: threads, 0 = one per core).")
-def _batch_threads(workers: int, address: str | None) -> Any:
-    return _import_batch().BatchEvaluator(_cores(workers))
+def _batch_threads(workers: int, address: str | None) -> Evaluator:
+    return _import_batch().BatchEvaluator(worker_count(workers))
 
 
 @BACKENDS("ray", "Ray actors, each with its own evaluator (workers: actors, 0 = one per CPU of the cluster).")
-def _ray(workers: int, address: str | None) -> Any:
+def _ray(workers: int, address: str | None) -> Evaluator:
     from coevo.evaluation.ray_backend import RayEvaluator
 
+    inner = functools.partial(make_evaluator, ray_inner())  # made in each actor, by this registry
     try:
-        return RayEvaluator(address=address, num_actors=workers or None)
+        return RayEvaluator(address=address, num_actors=workers or None, inner=inner)
     except ImportError as exc:
         if exc.name != "ray":
             raise
         raise BackendUnavailable(str(exc)) from None
 
 
-def make_evaluator(backend: str, workers: int = 0, address: str | None = None) -> Any:
+def ray_inner() -> str:
+    """The backend each Ray actor runs: ``batch-threads`` when the batch path and what it
+    needs (``BATCH_NEEDS``) are installed here, else ``process``."""
+    return "batch-threads" if all(_installed(m) for m in ("coevo.evaluation.batch", *BATCH_NEEDS)) else "process"
+
+
+def _installed(module: str) -> bool:
+    try:
+        return importlib.util.find_spec(module) is not None
+    except ValueError:  # sys.modules[module] is None: import blocked
+        return False
+
+
+def make_evaluator(backend: str, workers: int = 0, address: str | None = None) -> Evaluator:
     """The evaluator of a backend (``BACKENDS`` names them).
 
     Args:

@@ -1,6 +1,6 @@
 """Many episodes at once on ``mujoco.batch``: the fast evaluation path.
 
-``BatchEvaluator`` has ``LocalEvaluator``'s interface (``map(jobs)`` gives one
+``BatchEvaluator`` is an ``Evaluator`` (``coevo.evaluation.contract``: ``map(jobs)`` gives one
 ``EpisodeResult`` per job, in job order; ``close()``) and gives the same
 results, bit for bit, as ``coevo.evaluation.rollout.rollout`` (the Gymnasium
 environment ``coevo/TerrainAnt-v0``) for the same job.
@@ -79,8 +79,8 @@ from mujoco import batch as mjbatch
 from coevo import controller, physics
 from coevo import morphology as morph
 from coevo.evaluation import kernel
-from coevo.evaluation.pool import Job, default_threads, invalid_model_result, run_job
-from coevo.evaluation.rollout import EpisodeResult
+from coevo.evaluation.contract import EpisodeResult, Job, invalid_model_result, worker_count
+from coevo.evaluation.pool import run_job
 from coevo.lru import Lru
 
 DEFAULT_MAX_BATCH = 512
@@ -162,7 +162,7 @@ class BatchEvaluator:
             raise ValueError(f"threads must be >= 0 (got {threads})")
         if max_batch < 1:
             raise ValueError(f"max_batch must be >= 1 (got {max_batch})")
-        self.threads = int(threads) or default_threads()
+        self.threads = worker_count(int(threads))
         self.max_batch = int(max_batch)
         self.cache = _ModelCache(cache_size)
         self.fallbacks = 0

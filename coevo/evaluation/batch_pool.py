@@ -1,7 +1,7 @@
 """Batched simulation on worker processes: ``coevo train --backend batch``.
 
-``BatchPool`` has ``BatchEvaluator``'s interface (``map(jobs)`` gives one
-``EpisodeResult`` per job, in job order; ``close()``) and its results, bit for
+``BatchPool`` is an ``Evaluator`` (``coevo.evaluation.contract``: ``map(jobs)`` gives one
+``EpisodeResult`` per job, in job order; ``close()``) with ``BatchEvaluator``'s results, bit for
 bit: each of ``processes`` worker processes holds a one-thread
 ``BatchEvaluator`` (its own model cache), and ``map`` deals the jobs out to them
 round-robin (job k to worker k mod processes, so a generation's terrains mix in
@@ -45,7 +45,8 @@ import signal
 import traceback
 from typing import Any, Sequence
 
-from coevo.evaluation.pool import Job, default_threads, die_with_parent, parent_token
+from coevo.evaluation.contract import Job, worker_count
+from coevo.evaluation.pool import die_with_parent, parent_token
 
 RETRIES = 1
 """How many times a job whose worker died is run again on a fresh worker."""
@@ -224,7 +225,7 @@ class BatchPool:
     def __init__(self, processes: int = 0, *, cache_size: int = 32, steal: bool = True) -> None:
         if processes < 0:
             raise ValueError(f"processes must be >= 0 (got {processes})")
-        self.processes = int(processes) or default_threads()
+        self.processes = worker_count(int(processes))
         self.cache_size = int(cache_size)
         self.steal = bool(steal)
         self.moved = 0

@@ -12,47 +12,14 @@ import os
 import signal
 import threading
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field
 from typing import Any, Sequence
 
-import numpy as np
+from coevo.evaluation.contract import EpisodeResult, Job, invalid_model_result
 
 
-@dataclass(frozen=True)
-class Job:
-    """One episode to simulate.
-
-    Attributes:
-        morphology: ``(16,)`` leg parameters in ``PARAM_NAMES`` order, metres.
-        weights: ``(728,)`` controller parameters.
-        terrain: a terrain spec string (``TerrainData.name``).
-        seed: the episode's reset seed.
-        env_kwargs: keywords for ``coevo/TerrainAnt-v0``.
-        max_steps: control steps before truncation.
-    """
-
-    morphology: np.ndarray
-    weights: np.ndarray
-    terrain: str
-    seed: int
-    env_kwargs: dict[str, Any] = field(default_factory=dict)
-    max_steps: int = 1000
-
-
-INVALID_MODEL = "invalid_model"
-"""The reason of an episode whose body MuJoCo cannot compile (e.g. a segment so thin
-that its mass is below ``mjMINVAL``): it is not simulated and its return is -inf, the
-worst, so it costs that individual its fitness and never the run."""
-
-
-def invalid_model_result():
-    """The result of an episode whose body MuJoCo cannot compile."""
-    from coevo.evaluation.rollout import EpisodeResult
-
-    return EpisodeResult(total_return=-np.inf, steps=0, reason=INVALID_MODEL, reward_terms={}, final_x=0.0)
-
-
-def run_job(job: Job):
+def run_job(job: Job) -> EpisodeResult:
+    """The reference path: the Gymnasium environment (``rollout``); a body MuJoCo cannot
+    compile gives ``invalid_model_result()``."""
     from coevo.evaluation.rollout import rollout
 
     try:
@@ -63,14 +30,6 @@ def run_job(job: Job):
         if not str(exc).startswith("Error:"):  # MuJoCo compiler errors; anything else is a bug
             raise
         return invalid_model_result()
-
-
-def default_threads() -> int:
-    """The CPUs this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
 
 
 def die_with_parent(parent_pid: int | None) -> None:
@@ -120,7 +79,7 @@ class LocalEvaluator:
         self.workers = workers
         self._pool: ProcessPoolExecutor | None = None
 
-    def map(self, jobs: Sequence[Job]) -> list:
+    def map(self, jobs: Sequence[Job]) -> list[EpisodeResult]:
         if not jobs:
             return []
         if self.workers == 1:

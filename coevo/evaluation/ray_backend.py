@@ -1,9 +1,9 @@
 """Episodes on Ray actors: ``coevo train --backend ray [--address ADDR]``.
 
-``RayEvaluator`` has the evaluator interface of ``LocalEvaluator``
-(``map(jobs) -> list[EpisodeResult]`` in job order, ``close()``). Each Ray actor
-holds its own inner evaluator (``"batch"``: ``coevo.evaluation.batch.BatchEvaluator``;
-``"process"``: a ``LocalEvaluator`` in the actor's process). ``map`` cuts the jobs
+``RayEvaluator`` is an ``Evaluator`` (``coevo.evaluation.contract``). Each Ray actor
+holds its own inner evaluator, made in the actor by ``inner(threads)`` (the backend
+registry passes its ``batch-threads`` factory when the batch path is installed,
+else its ``process`` one; this module knows no backend). ``map`` cuts the jobs
 into contiguous chunks, hands each idle actor the next chunk and puts the results
 back in job order. An episode depends only on its job, so the results do not
 depend on which actor ran which chunk, nor on how many actors there are.
@@ -23,15 +23,15 @@ is an optional extra (``pip install "coevo[ray]"``).
 
 from __future__ import annotations
 
-import importlib.util
 import logging
 import os
 import socket
 from collections import deque
 from typing import Any, Callable, Sequence
 
+from coevo.evaluation.contract import EpisodeResult, Evaluator, Job
+
 INSTALL_HINT = 'the ray backend needs Ray: pip install "coevo[ray]"'
-INNER_KINDS = ("auto", "batch", "process")
 
 
 def import_ray():
@@ -58,49 +58,23 @@ def split_contiguous(n: int, k: int) -> list[range]:
     return out
 
 
-def resolve_inner(inner: str) -> str:
-    """``"auto"``: ``"batch"`` when ``coevo.evaluation.batch`` and what it needs
-    (``backends.BATCH_NEEDS``) are installed here, else ``"process"``."""
-    if inner not in INNER_KINDS:
-        raise ValueError(f"inner must be one of {', '.join(INNER_KINDS)} (got {inner!r})")
-    if inner == "auto":
-        from coevo.evaluation.backends import BATCH_NEEDS
+def _reference(threads: int) -> Evaluator:
+    """The default inner evaluator: the reference path on ``threads`` processes."""
+    from coevo.evaluation.pool import LocalEvaluator
 
-        names = ("coevo.evaluation.batch", *BATCH_NEEDS)
-        return "batch" if all(_installed(name) for name in names) else "process"
-    return inner
-
-
-def _installed(module: str) -> bool:
-    try:
-        return importlib.util.find_spec(module) is not None
-    except ValueError:  # sys.modules[module] is None: import blocked
-        return False
-
-
-def make_inner(inner: str, threads: int):
-    """The evaluator one actor holds (imported in the actor, on its first chunk)."""
-    if inner == "batch":
-        from coevo.evaluation.batch import BatchEvaluator
-
-        return BatchEvaluator(threads)
-    if inner == "process":
-        from coevo.evaluation.pool import LocalEvaluator
-
-        return LocalEvaluator(threads)
-    raise ValueError(f"inner must be 'batch' or 'process' (got {inner!r})")
+    return LocalEvaluator(threads)
 
 
 class EpisodeActor:
     """The body of one Ray actor: its own inner evaluator, built on the first chunk."""
 
-    def __init__(self, inner: str, threads: int) -> None:
+    def __init__(self, inner: Callable[[int], Evaluator], threads: int) -> None:
         self.inner, self.threads = inner, threads
-        self._evaluator = None
+        self._evaluator: Evaluator | None = None
 
     def map(self, jobs: list) -> list:
         if self._evaluator is None:
-            self._evaluator = make_inner(self.inner, self.threads)
+            self._evaluator = self.inner(self.threads)
         return self._evaluator.map(jobs)
 
     def pid(self) -> int:
@@ -131,8 +105,8 @@ class RayEvaluator:
         address: a running cluster to join (``host:port`` of its head, ``auto``,
             ``ray://host:port``); None: start a local Ray instance on first use.
         num_actors: actors to run; None: one per ``threads`` CPUs of the cluster.
-        inner: what each actor evaluates with: ``"batch"``, ``"process"`` or
-            ``"auto"`` (``"batch"`` if ``coevo.evaluation.batch`` exists).
+        inner: makes each actor's evaluator from ``threads`` (a picklable callable,
+            e.g. a registry factory); None: ``LocalEvaluator``, the reference path.
         threads: CPUs each actor reserves and passes to its inner evaluator.
         chunks_per_actor: chunks per actor and ``map`` (more than 1 balances uneven
             episodes: an actor that finishes early takes the next chunk).
@@ -151,7 +125,7 @@ class RayEvaluator:
         self,
         address: str | None = None,
         num_actors: int | None = None,
-        inner: str = "auto",
+        inner: Callable[[int], Evaluator] | None = None,
         *,
         threads: int = 1,
         chunks_per_actor: int = 1,
@@ -169,7 +143,7 @@ class RayEvaluator:
             _check_reachable(address)
         self.address = address
         self.num_actors = num_actors
-        self.inner = resolve_inner(inner)
+        self.inner = inner or _reference
         self.threads = threads
         self.chunks_per_actor = chunks_per_actor
         self.max_retries = max_retries
@@ -228,7 +202,7 @@ class RayEvaluator:
 
     # ------------------------------------------------------------------ the interface
 
-    def map(self, jobs: Sequence[Any]) -> list:
+    def map(self, jobs: Sequence[Job]) -> list[EpisodeResult]:
         """One result per job, in job order."""
         if not jobs:
             return []

@@ -24,55 +24,13 @@ terrain's height field and each body's spawn geometry), against 0.5-0.8 s for a
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from coevo.evaluation.contract import EpisodeResult
+
 ENV_ID = "coevo/TerrainAnt-v0"
-
-CONTROL_DT = 0.05
-"""Seconds per control step: Ant-v5's timestep 0.01 × frame_skip 5."""
-
-
-@dataclass(frozen=True)
-class EpisodeResult:
-    """The outcome of one episode.
-
-    Attributes:
-        total_return: sum of the step rewards.
-        steps: control steps run (each ``frame_skip`` MuJoCo steps).
-        reason: a termination reason (``coevo.physics.TERMINATION_REASONS``) or
-            ``"time_limit"`` if it ran to ``max_steps``.
-        reward_terms: each reward term (``reward_forward``, ``reward_ctrl``,
-            ``reward_contact``, ``reward_survive``) summed over the episode.
-        final_x: the torso's x position at the end, metres.
-        start_x: the torso's x position after the reset, metres.
-        obs_sum, obs_sq: per observation component (27), the sum and the sum of
-            squares of the observations the controller was given, one per step
-            (what observation normalisation's statistics are made of); empty for
-            an episode that was not simulated.
-    """
-
-    total_return: float
-    steps: int
-    reason: str
-    reward_terms: dict[str, float] = field(default_factory=dict)
-    final_x: float = 0.0
-    start_x: float = 0.0
-    obs_sum: tuple[float, ...] = ()
-    obs_sq: tuple[float, ...] = ()
-
-    @property
-    def distance(self) -> float:
-        """Forward distance walked: ``final_x - start_x``, metres."""
-        return self.final_x - self.start_x
-
-    @property
-    def speed(self) -> float:
-        """Mean forward speed over the episode, m/s (``dt`` = 0.05 s per control step)."""
-        return self.distance / (self.steps * CONTROL_DT) if self.steps else 0.0
-
 
 def rollout(
     morphology: Any,

@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from coevo.evaluation.pool import Job, LocalEvaluator
-from coevo.evaluation.rollout import CONTROL_DT
+from coevo.evaluation.contract import CONTROL_DT, Evaluator, Job
+from coevo.evaluation.pool import LocalEvaluator
 
 
 WALKS_M = 10.0
@@ -53,7 +53,7 @@ def score_entry(
     episode_steps: int,
     seeds: list[int],
     penalty: float = 0.0,
-    evaluator: LocalEvaluator | None = None,
+    evaluator: Evaluator | None = None,
 ) -> list[TerrainScore]:
     """Run ``len(seeds)`` episodes on each terrain; ``score`` is the mean return − ``penalty``."""
     ev = evaluator or LocalEvaluator(1)

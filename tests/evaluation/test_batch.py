@@ -15,8 +15,9 @@ import pytest
 from coevo import morphology as M
 from coevo import physics
 from coevo.evaluation.batch import BatchEvaluator
-from coevo.evaluation.pool import Job, LocalEvaluator
-from coevo.evaluation.rollout import EpisodeResult, rollout
+from coevo.evaluation.contract import EpisodeResult, Job
+from coevo.evaluation.pool import LocalEvaluator
+from coevo.evaluation.rollout import rollout
 from coevo.terrains.base import TerrainData
 
 STUDY = {"terminate_when_unhealthy": False, "healthy_reward": 0.0, "contact_cost_weight": 0.0}
@@ -213,7 +214,8 @@ def test_arena_sizes_across_every_failure_agree_with_the_reference(tmp_path):
     step, to enough: the batch gives what the reference path gives (``run_job``: the
     rollout, a body MuJoCo cannot compile scoring -inf), or raises what it raises.
     A batch simulation MuJoCo refuses to reset runs on the reference path."""
-    from coevo.evaluation.pool import INVALID_MODEL, run_job
+    from coevo.evaluation.contract import INVALID_MODEL
+    from coevo.evaluation.pool import run_job
 
     rng = np.random.default_rng(0)
     bodies = [(M.DEFAULT_BOUNDS.sample(rng), rng.normal(0, 0.2, 728))]
@@ -530,7 +532,7 @@ def test_pool_workers_end_with_a_killed_caller(tmp_path):
     script.write_text(
         "import sys, time\n"
         "from coevo.evaluation.batch_pool import BatchPool\n"
-        "from coevo.evaluation.pool import Job\n"
+        "from coevo.evaluation.contract import Job\n"
         "from coevo.morphology import DEFAULT_MORPHOLOGY\n"
         "import numpy as np\n"
         "if __name__ == '__main__':\n"
@@ -564,7 +566,7 @@ def test_a_script_without_a_main_guard_is_told(tmp_path):
     script.write_text(
         "import numpy as np\n"
         "from coevo.evaluation.batch_pool import BatchPool\n"
-        "from coevo.evaluation.pool import Job\n"
+        "from coevo.evaluation.contract import Job\n"
         "from coevo.morphology import DEFAULT_MORPHOLOGY\n"
         "BatchPool(2).map([Job(np.array(DEFAULT_MORPHOLOGY), np.zeros(728), 'flat', k, {}, 5) for k in range(2)])\n"
     )

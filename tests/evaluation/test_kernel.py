@@ -14,7 +14,7 @@ import numpy as np
 from clihelpers import coevo
 
 from coevo import physics
-from coevo.evaluation import kernel, ray_backend
+from coevo.evaluation import backends, kernel
 
 
 def test_up_z_is_physics_up_z_bit_for_bit():
@@ -178,6 +178,6 @@ def test_without_numba_the_batch_backend_says_what_to_do(tmp_path, monkeypatch):
     assert line.startswith("error: the batch backend needs numba") and "--backend process" in line
     assert not (tmp_path / "run").exists()
 
-    assert ray_backend.resolve_inner("auto") == "batch"
+    assert backends.ray_inner() == "batch-threads"
     monkeypatch.setitem(sys.modules, "numba", None)  # import numba now fails here
-    assert ray_backend.resolve_inner("auto") == "process"
+    assert backends.ray_inner() == "process"

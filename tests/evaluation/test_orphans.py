@@ -15,7 +15,7 @@ import pytest
 START = {
     "batch": "from coevo.evaluation.batch_pool import BatchPool\np = BatchPool(6)\np.start()\n",
     "process": (
-        "import numpy as np\nfrom coevo.evaluation.pool import Job, LocalEvaluator\n"
+        "import numpy as np\nfrom coevo.evaluation.contract import Job\nfrom coevo.evaluation.pool import LocalEvaluator\n"
         "from coevo.morphology import DEFAULT_MORPHOLOGY\n"
         "jobs = [Job(DEFAULT_MORPHOLOGY, np.zeros(728), 'flat', k, {}, 1000) for k in range(40)]\n"
         "LocalEvaluator(6).map(jobs)\n"
@@ -52,11 +52,11 @@ def test_workers_die_with_a_parent_killed_while_they_start(backend):
 
 def test_workers_beyond_the_cpus_are_capped_and_absurd_counts_refused(tmp_path):
     from clihelpers import coevo, write_tiny
-    from coevo.evaluation.pool import default_threads
+    from coevo.evaluation.contract import usable_cpus
 
     cfg = write_tiny(tmp_path, generations=1)
     p = coevo("train", "--config", str(cfg), "--out", str(tmp_path / "run"), "--workers", "1000", "-q")
-    assert f"--workers 1000: capped at {default_threads()}" in p.stderr
+    assert f"--workers 1000: capped at {usable_cpus()}" in p.stderr
     bad = coevo("train", "--config", str(cfg), "--out", str(tmp_path / "x"), "--workers", "100000", check=False)
     assert bad.returncode == 2 and "--workers" in bad.stderr and "Traceback" not in bad.stderr
     assert len(bad.stderr.strip().splitlines()) == 1 and not (tmp_path / "x").exists()

@@ -143,7 +143,7 @@ def local_run(tiny, tmp_path_factory) -> Path:
 
 
 def jobs_for_tests(n: int):
-    from coevo.evaluation.pool import Job
+    from coevo.evaluation.contract import Job
     from coevo.morphology import DEFAULT_MORPHOLOGY
 
     rng = np.random.default_rng(1)
@@ -204,7 +204,7 @@ def test_killed_actors_neither_end_nor_change_the_run(cluster, local_run, tiny, 
             killed.append(victim)
 
     # the CLI tests run the default inner evaluator (batch, when it exists); this one the other
-    ev = RayEvaluator(address=cluster, num_actors=2, inner="process", chunks_per_actor=2, on_dispatch=kill_mid_map)
+    ev = RayEvaluator(address=cluster, num_actors=2, chunks_per_actor=2, on_dispatch=kill_mid_map)
     try:
         ev.start()
         pids.update(zip(ev.actors, ray.get([a.pid.remote() for a in ev.actors])))

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from coevo.evaluation.pool import INVALID_MODEL, Job, LocalEvaluator
+from coevo.evaluation.contract import INVALID_MODEL, Job
+from coevo.evaluation.pool import LocalEvaluator
 from coevo.morphology import DEFAULT_MORPHOLOGY
 
 
