@@ -7,8 +7,11 @@
   states, the still picture of a body.
 - ``video`` (``video.py``): record an episode as the rollout runs it and write it as
   ``.mp4`` or ``.gif`` (``coevo render``).
-- ``plots`` (``plots.py``): the report's figures (fitness, morphology, score
-  heatmaps), matplotlib's object API on the Agg canvas.
+- ``plots`` (``plots.py``): the report's figures, one module each:
+  ``fitness_plot`` (fitness and g per generation), ``morphology_plot`` (the leg
+  parameters of the archive entries), ``scores_plot`` (per-environment heatmaps);
+  ``style`` holds their shared colours, markers and canvas (matplotlib's object
+  API on the Agg canvas).
 - ``report`` (``report.py``): a run's figures, cached evaluation and ``report.md``
   (``coevo report``).
 

@@ -249,7 +249,6 @@ def build_report(
 # --------------------------------------------------------------------------- the page
 
 
-_MARKERS = {"o": "●", "s": "■", "^": "▲", "D": "◆"}
 
 
 def _num(v: Any, fmt: str = ".2f") -> str:
@@ -292,7 +291,7 @@ def _mean(values: Sequence[float]) -> tuple[float, int]:
 def _markdown(run_dir, cfg, records, arch, names, chosen, rep: Report, train_terrains, suites, episodes, bounds) -> str:
     from coevo.morphology import DEFAULT_MORPHOLOGY
 
-    from coevo.viz.plots import KIND_STYLE
+    from coevo.viz.style import KIND_STYLE, MARKER_SYMBOLS
 
     lines: list[str] = [f"# Run report: `{run_dir.name}`", ""]
 
@@ -322,7 +321,7 @@ def _markdown(run_dir, cfg, records, arch, names, chosen, rep: Report, train_ter
     lines += ["## Fitness", "",
               f"![fitness per generation]({FIGURES['fitness']})", "",
               "Top: the population's best (markers by the training environment's type: "
-              + ", ".join(f"{k} {_MARKERS.get(m, m)}" for k, (_, m) in KIND_STYLE.items())
+              + ", ".join(f"{k} {MARKER_SYMBOLS.get(m, m)}" for k, (_, m) in KIND_STYLE.items())
               + "), mean and median fitness (return − penalty) per generation. Bottom: the generalist score g "
               "(mean over the validation set) where validated; stars: archive additions.", ""]
     lines += ["## Body over the generations", "",
