@@ -45,11 +45,11 @@ import signal
 import traceback
 from typing import Any, Sequence
 
-from coevo.evaluation.contract import Job, worker_count
+from coevo.evaluation.contract import RETRIES, Job, worker_count
 from coevo.evaluation.pool import die_with_parent, parent_token
 
-RETRIES = 1
-"""How many times a job whose worker died is run again on a fresh worker."""
+STOP = ("stop",)
+"""The message that ends a worker (as does a closed pipe)."""
 
 
 def _try_send(conn: Any, msg: Any) -> bool:
@@ -110,14 +110,14 @@ def _serve(conn: Any, cache_size: int, steal: bool = True, parent: int | None = 
     """A worker's loop: first ``("ok", None)`` once it has imported the batch path
     (or ``("error", exc, text)`` if it cannot, e.g. numba missing); then
     ``("map", jobs)`` or ``("resume", [(job, state), ...])`` -> ``("ok", results)``
-    (``None`` for episodes given away) or ``("error", exc, text)``, answering
+    (``MOVED`` for episodes given away) or ``("error", exc, text)``, answering
     ``("steal",)`` meanwhile (``_Handoff``; not with ``steal`` False); ``("clear",)``
     drops its caches; a ``("steal",)`` that comes after its task has ended is
-    dropped; ``None`` or a closed pipe ends it."""
+    dropped; ``STOP`` or a closed pipe ends it."""
     die_with_parent(parent)  # no worker outlives the process that started it
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        from coevo.evaluation.batch import MOVED, BatchEvaluator
+        from coevo.evaluation.batch import BatchEvaluator
 
         ev = BatchEvaluator(1, cache_size=cache_size)
     except Exception as exc:
@@ -131,7 +131,7 @@ def _serve(conn: Any, cache_size: int, steal: bool = True, parent: int | None = 
             msg = conn.recv()
         except (EOFError, OSError):  # the caller is gone
             return
-        if msg is None:
+        if msg == STOP:
             return
         if msg == ("steal",):  # asked after this worker's map had ended: nothing to give
             continue
@@ -140,7 +140,7 @@ def _serve(conn: Any, cache_size: int, steal: bool = True, parent: int | None = 
                 if handoff is not None:
                     handoff.new_task()
                 out = ev.map(msg[1], handoff) if msg[0] == "map" else ev.resume(msg[1], handoff)
-                reply: tuple = ("ok", [None if r == MOVED else r for r in out])
+                reply: tuple = ("ok", out)  # MOVED where an episode was given away
             elif msg[0] == "clear":
                 _clear(ev)
                 reply = ("ok", None)
@@ -202,7 +202,7 @@ class _Worker:
     def stop(self, timeout: float = 5.0) -> None:
         """Ask the worker to end (if it was not asked already), then wait; terminate it after ``timeout``."""
         if not self.conn.closed:
-            self.send(None)
+            self.send(STOP)
             self.conn.close()
         self.proc.join(timeout)
         if self.proc.is_alive():
@@ -284,7 +284,7 @@ class BatchPool:
         """Stop the workers (the pool stays usable: the next ``map`` starts new ones)."""
         workers, self._workers = self._workers, []
         for w in workers:  # all asked first, so that they end together
-            w.send(None)
+            w.send(STOP)
             w.conn.close()
         for w in workers:
             w.stop()

@@ -92,6 +92,13 @@ def invalid_model_result() -> EpisodeResult:
     return EpisodeResult(total_return=-np.inf, steps=0, reason=INVALID_MODEL, reward_terms={}, final_x=0.0)
 
 
+RETRIES = 2
+"""The one retry policy: the jobs a worker (process or Ray actor) had not returned
+when it died are run again, from their start, on a fresh one, at most this many
+times; one more death ends the map with a RuntimeError. (An error raised by the
+episode code itself is never retried: the map raises it.)"""
+
+
 @runtime_checkable
 class Evaluator(Protocol):
     """Runs episodes: ``map`` in job order, ``close`` to stop its workers."""

@@ -12,9 +12,10 @@ import os
 import signal
 import threading
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Sequence
 
-from coevo.evaluation.contract import EpisodeResult, Job, invalid_model_result
+from coevo.evaluation.contract import RETRIES, EpisodeResult, Job, invalid_model_result
 
 
 def run_job(job: Job) -> EpisodeResult:
@@ -84,12 +85,19 @@ class LocalEvaluator:
             return []
         if self.workers == 1:
             return [run_job(j) for j in jobs]
-        if self._pool is None:
-            self._pool = ProcessPoolExecutor(
-                max_workers=self.workers, mp_context=mp.get_context("spawn"), initializer=_init_worker,
-                initargs=(parent_token(),),
-            )
-        return list(self._pool.map(run_job, jobs, chunksize=1))
+        for attempt in range(RETRIES + 1):
+            if self._pool is None:
+                self._pool = ProcessPoolExecutor(
+                    max_workers=self.workers, mp_context=mp.get_context("spawn"), initializer=_init_worker,
+                    initargs=(parent_token(),),
+                )
+            try:
+                return list(self._pool.map(run_job, jobs, chunksize=1))
+            except BrokenProcessPool as exc:  # a worker died (killed, out of memory): a fresh pool, every job again
+                self.close()
+                if attempt == RETRIES:
+                    raise RuntimeError(f"an evaluation worker died {RETRIES + 1} times on the same jobs") from exc
+        raise AssertionError("unreachable")
 
     def close(self) -> None:
         if self._pool is not None:

@@ -29,7 +29,7 @@ import socket
 from collections import deque
 from typing import Any, Callable, Sequence
 
-from coevo.evaluation.contract import EpisodeResult, Evaluator, Job
+from coevo.evaluation.contract import RETRIES, EpisodeResult, Evaluator, Job
 
 INSTALL_HINT = 'the ray backend needs Ray: pip install "coevo[ray]"'
 
@@ -110,7 +110,8 @@ class RayEvaluator:
         threads: CPUs each actor reserves and passes to its inner evaluator.
         chunks_per_actor: chunks per actor and ``map`` (more than 1 balances uneven
             episodes: an actor that finishes early takes the next chunk).
-        max_retries: times one chunk may be sent to a fresh actor after its actor died.
+        max_retries: times one chunk may be sent to a fresh actor after its actor died
+            (``contract.RETRIES``, every backend's policy).
         num_cpus: CPUs of a local instance; None: ``num_actors * threads`` if
             ``num_actors`` is given, else Ray's count of this machine's CPUs.
         on_dispatch: called with the actor handles just given a chunk, after each
@@ -129,7 +130,7 @@ class RayEvaluator:
         *,
         threads: int = 1,
         chunks_per_actor: int = 1,
-        max_retries: int = 3,
+        max_retries: int = RETRIES,
         num_cpus: int | None = None,
         on_dispatch: Callable[[Sequence[Any]], None] | None = None,
     ) -> None:

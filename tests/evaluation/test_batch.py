@@ -15,7 +15,7 @@ import pytest
 from coevo import morphology as M
 from coevo import physics
 from coevo.evaluation.batch import BatchEvaluator
-from coevo.evaluation.contract import EpisodeResult, Job
+from coevo.evaluation.contract import RETRIES, EpisodeResult, Job
 from coevo.evaluation.pool import LocalEvaluator
 from coevo.evaluation.rollout import rollout
 from coevo.terrains.base import TerrainData
@@ -461,8 +461,8 @@ def test_a_killed_pool_worker_is_replaced_and_its_share_run_again(jobs, referenc
         assert_identical(pool.map(jobs), references)
         assert len(sends) == 3 and sends[2] not in sends[:2]  # the killed worker's share ran on a new one
         assert sends[0] not in pool.pids() and len(pool.pids()) == 2
-        kill_at = {4, 6}  # the same share kills its worker twice: the run is told, with the exit code
-        with pytest.raises(RuntimeError, match="died 2 times on the same jobs .*exit code -9"):
+        kill_at = {4, 6, 7}  # the same share kills its worker RETRIES + 1 times: the run is told, with the exit code
+        with pytest.raises(RuntimeError, match=f"died {RETRIES + 1} times on the same jobs .*exit code -9"):
             pool.map(jobs)
         kill_at = set()
         assert pool.map(jobs[:4]) == references[:4]  # and the pool still works
