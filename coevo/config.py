@@ -1,9 +1,10 @@
 """The run configuration: pydantic models, the single source of defaults.
 
 A run is one TOML or YAML file (every key optional) plus ``--set a.b=value``
-overrides. Defaults are the study's settings (../shared/STUDY.md), except the
-budget, which defaults to the study's 5000 generations. ``coevo train`` with no
-file runs :data:`QUICKSTART`.
+overrides. Defaults are the study's settings (``examples/study.toml`` spells out
+its whole configuration), except that validation starts at generation 0 (study:
+2500), partitioning is off (study: on) and the penalty does not grow (``rate`` 1;
+study: 1.03). ``coevo train`` with no file runs :data:`QUICKSTART`.
 
 Every model forbids unknown keys; errors are reported as one line naming the
 field and what is allowed (:func:`format_validation_error`).

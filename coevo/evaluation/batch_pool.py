@@ -14,17 +14,16 @@ one worker's share may end long before another's. A worker out of work then asks
 the busiest for episodes; between two control steps that one gives away every
 other running episode (its ``MjData`` state row and bookkeeping, ``BatchEvaluator``'s
 ``Handoff``), and the idle worker builds their models and continues them, bit
-for bit (``_Map``). Measured (README, Speed): on the study's terminations on one
-terrain, warm, 0.92 of what the 2 cores delivered together against 0.80 without it.
+for bit (``_Map``). What it gains is measured by ``benchmarks/throughput.py``
+(docs/performance.md).
 
 Why processes and not the batch's own threads: a ``Batch`` on several threads
 steps in lockstep (every running simulation one control step, then the Python
 bookkeeping while its threads wait), so an odd population leaves a thread idle on
 every step and the serial Python between steps idles all but one core; worker
 processes each step their share on one thread, free-running, and build their
-models in parallel too. Measured on the 2-core machine of the README's Speed
-section: 0.95-0.99 of the rate of raw ``mj_step`` in 2 processes at once, against
-0.84-0.87 for one batch on 2 threads (``benchmarks/throughput.py``).
+models in parallel too (``benchmarks/throughput.py`` compares the two;
+docs/performance.md).
 
 Workers are started with ``spawn`` on the first ``map`` (the caller may hold
 threads, which ``fork`` would copy mid-lock), ignore Ctrl-C (the caller decides

@@ -1,4 +1,4 @@
-"""The study's two suites of environments (STUDY.md, "Terrains and suites").
+"""The study's two suites of environments.
 
 - ``train`` (49; also the validation set): flat; rough block size {1, 2, 3, 4}
   x floor height {0.2, 0.3, 0.4, 0.7, 0.8, 0.9}; hills scale {5, 10, 15, 20} x
