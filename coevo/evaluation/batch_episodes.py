@@ -119,6 +119,13 @@ class Episodes:
         self.x_hist = np.zeros((n, (self.window or 0) + 1))  # ring buffer of x, x_t at step t mod (W + 1)
         self.obs_sum = np.zeros((n, controller.N_OBS))  # the observations the controller was given, summed
         self.obs_sq = np.zeros((n, controller.N_OBS))  # and their squares
+        self.limits = kernel.Limits(self.warn_ids, self.half_x, self.half_y)
+        self.rules = kernel.Rules(
+            self.dt, float(s.forward_reward_weight), self.max_steps, -1 if self.window is None else int(self.window),
+            float(s.stall_distance), np.nan if s.flip_threshold is None else float(s.flip_threshold),
+            bool(self.any_field), bool(s.terminate_when_unhealthy), s.flip_threshold is not None,
+            bool(self.exact_contacts), bool(self.need_healthy),
+        )
 
     def start(self, seeds: Sequence[int]) -> None:
         """Reset every simulation as ``Env.reset(seed=seeds[i])`` does: seeding,
@@ -140,6 +147,7 @@ class Episodes:
         self.x_before = self.x_after.copy()
         self.obs = physics.observation(self.qpos, self.qvel, None, s)
         self.x_hist[:, 0] = self.final_x
+        self._bind_rows()
 
     def load(self, moved: Sequence["MovedEpisode"]) -> None:
         """Continue episodes another batch gave away (``give_away``), simulation i
@@ -157,6 +165,12 @@ class Episodes:
             self.final_x[i], self.x_before[i], self.start_x[i] = st.final_x, st.x_before, st.start_x
             self.x_hist[i], self.obs[i] = st.x_hist, st.obs
             self.obs_sum[i], self.obs_sq[i] = st.obs_sum, st.obs_sq
+        self._bind_rows()
+
+    def _bind_rows(self) -> None:
+        """The kernel's view of the bookkeeping (the arrays, updated in place from here on)."""
+        self.rows = kernel.Rows(self.active, self.steps, self.code, self.x_before, self.x_hist, self.total, self.terms,
+                                self.final_x, self.obs)
 
     def give_away(self) -> list[tuple[int, "MovedEpisode"]]:
         """Stop every other running episode with at least ``MIN_LEFT`` control steps
@@ -223,14 +237,9 @@ class Episodes:
         if error.any():
             self.error[ids[error]] = True
         kernel.advance(
-            self.active, self.steps, self.code, self.qv, self.x_after, self.x_before, self.ctrl_cost, contact,
-            survive, self.warnings, self.warn_ids, self.error, healthy, self.half_x, self.half_y, self.x_hist, self.total, self.terms,
-            self.final_x, self.obs,
-            self.dt, s.forward_reward_weight, self.max_steps,
-            -1 if self.window is None else self.window, s.stall_distance,
-            np.nan if s.flip_threshold is None else s.flip_threshold,
-            self.any_field, s.terminate_when_unhealthy, s.flip_threshold is not None, self.exact_contacts,
-            self.need_healthy,
+            self.rows,
+            kernel.Step(self.qv, self.x_after, self.ctrl_cost, contact, survive, self.warnings, self.error, healthy),
+            self.limits, self.rules,
         )
 
     def _healthy(self) -> np.ndarray:

@@ -29,8 +29,8 @@ Workers are started with ``spawn`` on the first ``map`` (the caller may hold
 threads, which ``fork`` would copy mid-lock), ignore Ctrl-C (the caller decides
 when to stop) and exit when the caller's end of their pipe closes. A worker that
 dies (killed, out of memory) is replaced and the jobs it had neither finished nor
-given away run again on the new one, from their start; jobs that kill two workers
-end ``map`` with a ``RuntimeError``. An exception
+given away run again on the new one, from their start; jobs that kill
+``contract.RETRIES + 1`` workers end ``map`` with a ``RuntimeError``. An exception
 raised by the episode code (a bad job) is raised by ``map`` as it was raised.
 """
 
@@ -38,176 +38,10 @@ from __future__ import annotations
 
 import multiprocessing as mp
 from multiprocessing import connection as mp_connection
-import os
-import pickle
-import signal
-import traceback
 from typing import Any, Sequence
 
+from coevo.evaluation.batch_worker import STOP, Worker, clear_caches, raise_error
 from coevo.evaluation.contract import RETRIES, Job, worker_count
-from coevo.evaluation.pool import die_with_parent, parent_token
-
-STOP = ("stop",)
-"""The message that ends a worker (as does a closed pipe)."""
-
-
-def _try_send(conn: Any, msg: Any) -> bool:
-    try:
-        conn.send(msg)
-        return True
-    except OSError:  # the caller is gone, or gave up on this worker
-        return False
-
-
-def _clear(ev: Any) -> None:
-    """Drop a ``BatchEvaluator``'s cached models and this process's spawn geometry."""
-    from coevo import physics
-
-    ev.close()
-    physics._geometry.clear()
-
-
-POLL_EVERY = 4
-"""A worker looks for a request for episodes every this many control steps (a
-``poll`` is ~4 µs; a control step of one simulation ~250 µs)."""
-
-
-class _Handoff:
-    """A worker's side of work stealing (``batch.Handoff``): during a task the caller
-    may send ``("steal",)``; the worker answers ``("moved", [(tag, state), ...])``
-    as soon as it has episodes to give (its running batch may have none yet: one
-    episode left, none with ``MIN_LEFT`` steps, a persistent batch; then it tries
-    again every control step, and a batch later in the task may give them), and
-    not at all if its task ends first (the caller counts the request void then)."""
-
-    def __init__(self, conn: Any) -> None:
-        self.conn = conn
-        self.pending = False  # a request not answered yet
-        self.steps = 0
-
-    def new_task(self) -> None:
-        """A request from an earlier task is void (the caller saw that task end)."""
-        self.pending, self.steps = False, 0
-
-    def asked(self) -> bool:
-        self.steps += 1
-        if self.pending or self.steps % POLL_EVERY or not self.conn.poll():
-            return self.pending
-        msg = self.conn.recv()  # EOFError if the caller is gone: the map ends, then the worker
-        if msg != ("steal",):
-            raise RuntimeError(f"an evaluation worker got {msg!r} during a map")
-        self.pending = True
-        return True
-
-    def give(self, episodes: list) -> None:
-        if episodes:
-            self.conn.send(("moved", episodes))
-            self.pending = False
-
-
-def _serve(conn: Any, cache_size: int, steal: bool = True, parent: int | None = None) -> None:
-    """A worker's loop: first ``("ok", None)`` once it has imported the batch path
-    (or ``("error", exc, text)`` if it cannot, e.g. numba missing); then
-    ``("map", jobs)`` or ``("resume", [(job, state), ...])`` -> ``("ok", results)``
-    (``MOVED`` for episodes given away) or ``("error", exc, text)``, answering
-    ``("steal",)`` meanwhile (``_Handoff``; not with ``steal`` False); ``("clear",)``
-    drops its caches; a ``("steal",)`` that comes after its task has ended is
-    dropped; ``STOP`` or a closed pipe ends it."""
-    die_with_parent(parent)  # no worker outlives the process that started it
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        from coevo.evaluation.batch import BatchEvaluator
-
-        ev = BatchEvaluator(1, cache_size=cache_size)
-    except Exception as exc:
-        _try_send(conn, ("error", exc, traceback.format_exc()))
-        return
-    if not _try_send(conn, ("ok", None)):
-        return
-    handoff = _Handoff(conn) if steal else None
-    while True:
-        try:
-            msg = conn.recv()
-        except (EOFError, OSError):  # the caller is gone
-            return
-        if msg == STOP:
-            return
-        if msg == ("steal",):  # asked after this worker's map had ended: nothing to give
-            continue
-        try:
-            if msg[0] in ("map", "resume"):
-                if handoff is not None:
-                    handoff.new_task()
-                out = ev.map(msg[1], handoff) if msg[0] == "map" else ev.resume(msg[1], handoff)
-                reply: tuple = ("ok", out)  # MOVED where an episode was given away
-            elif msg[0] == "clear":
-                _clear(ev)
-                reply = ("ok", None)
-            else:
-                raise ValueError(f"unknown command {msg[0]!r}")
-        except Exception as exc:  # the episode code's own error: the caller raises it
-            text = traceback.format_exc()
-            try:  # the caller must be able to unpickle it too
-                pickle.loads(pickle.dumps(exc))
-            except Exception:
-                exc = RuntimeError(f"{type(exc).__name__}: {exc}")
-            reply = ("error", exc, text)
-        try:
-            conn.send(reply)
-        except OSError:  # the caller is gone (killed mid-map)
-            return
-        except Exception as exc:  # a reply that does not pickle: its text
-            if not _try_send(conn, ("error", RuntimeError(f"{type(exc).__name__}: {exc}"), str(reply[-1]))):
-                return
-
-
-class _Worker:
-    def __init__(self, ctx: Any, cache_size: int, steal: bool = True) -> None:
-        self.conn, child = ctx.Pipe()
-        self.proc = ctx.Process(target=_serve, args=(child, cache_size, steal, parent_token()), daemon=True,
-                                name="coevo-batch-worker")
-        before = os.environ.get("OMP_NUM_THREADS")
-        os.environ.setdefault("OMP_NUM_THREADS", "1")  # the worker's (spawn copies the environment): one BLAS thread
-        try:
-            self.proc.start()
-        except BaseException:
-            self.conn.close()
-            raise
-        finally:  # this process's own environment is left as it was
-            if before is None:
-                del os.environ["OMP_NUM_THREADS"]
-            child.close()  # only the worker holds that end: its death is an EOF here
-
-    def send(self, msg: Any) -> bool:
-        return _try_send(self.conn, msg)
-
-    def ready(self) -> None:
-        """Wait for the worker's first message: it has imported the batch path."""
-        reply = self.recv()
-        if reply is None:
-            hint = ("; a script that evaluates on worker processes must guard its top level with "
-                    "if __name__ == '__main__': (spawned workers import it)") if self.proc.exitcode == 1 else ""
-            raise RuntimeError(f"an evaluation worker died while starting (exit code {self.proc.exitcode}){hint}")
-        _raise_error(reply)
-
-    def recv(self) -> tuple | None:
-        """The reply, or None if the worker died."""
-        try:
-            return self.conn.recv()
-        except (EOFError, ConnectionResetError, OSError):
-            self.proc.join(timeout=5)
-            return None
-
-    def stop(self, timeout: float = 5.0) -> None:
-        """Ask the worker to end (if it was not asked already), then wait; terminate it after ``timeout``."""
-        if not self.conn.closed:
-            self.send(STOP)
-            self.conn.close()
-        self.proc.join(timeout)
-        if self.proc.is_alive():
-            self.proc.terminate()
-            self.proc.join()
-
 
 class BatchPool:
     """Episodes on ``processes`` worker processes, each a one-thread ``BatchEvaluator``
@@ -234,7 +68,7 @@ class BatchPool:
             from coevo.evaluation.batch import BatchEvaluator
 
             self._local = BatchEvaluator(1, cache_size=cache_size)
-        self._workers: list[_Worker] = []
+        self._workers: list[Worker] = []
         self._ctx = mp.get_context("spawn")
 
     @property
@@ -261,13 +95,13 @@ class BatchPool:
             self._discard()
             raise
         if error is not None:
-            _raise_error(error)
+            raise_error(error)
         return results
 
     def clear(self) -> None:
         """Drop every worker's cached models and spawn geometry (as fresh workers start)."""
         if self._local is not None:
-            _clear(self._local)
+            clear_caches(self._local)
         elif self._workers:
             try:
                 replies = [w.recv() for w in self._workers if w.send(("clear",))]
@@ -277,7 +111,7 @@ class BatchPool:
             for reply in replies:
                 if reply is None:  # dead: the next map replaces it, with empty caches
                     continue
-                _raise_error(reply)
+                raise_error(reply)
 
     def close(self) -> None:
         """Stop the workers (the pool stays usable: the next ``map`` starts new ones)."""
@@ -314,7 +148,7 @@ class BatchPool:
         try:
             new = []
             while len(self._workers) < k:
-                new.append(_Worker(self._ctx, self.cache_size, self.steal))
+                new.append(Worker(self._ctx, self.cache_size, self.steal))
                 self._workers.append(new[-1])
             for w in new:  # started together, waited for in turn
                 w.ready()
@@ -334,7 +168,7 @@ class BatchPool:
     def _replace(self, w: int) -> None:
         """A fresh worker in place of worker ``w`` (dead), waited for."""
         self._workers[w].stop(timeout=1)
-        self._workers[w] = _Worker(self._ctx, self.cache_size, self.steal)
+        self._workers[w] = Worker(self._ctx, self.cache_size, self.steal)
         self._workers[w].ready()
 
 
@@ -447,11 +281,3 @@ class _Map:
         self.pool._replace(w)
         if todo:
             self._send(w, todo)
-
-
-def _raise_error(reply: tuple) -> None:
-    """Raise the exception of an ``("error", exc, text)`` reply, with the worker's traceback as a note."""
-    if reply[0] == "error":
-        exc = reply[1]
-        exc.add_note(f"in an evaluation worker:\n{reply[2]}")
-        raise exc

@@ -6,7 +6,8 @@ Written as numpy calls over the rows that is ~50 µs of Python per control step
 whatever the number of simulations: as much as the physics of one simulation
 on a fast core, so it set the pace whenever few episodes were still running
 (the tail of a generation with terminations). ``advance`` does the same in one
-compiled loop over the rows (~3 µs for 23).
+compiled loop over the rows (~4 µs a call for 23, ~6 µs through the grouped
+entry point).
 
 It is ``coevo.physics``'s arithmetic, operation for operation and in the same
 order (no fast-math: IEEE results, no fused multiply-adds; numpy's error model: a
@@ -18,6 +19,8 @@ would fail if the two drifted apart.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -51,14 +54,59 @@ def up_z(w: float, x: float, y: float, z: float) -> float:
     return 1.0 - 2.0 * (x2 + y2) / (((w2 + x2) + y2) + z2)
 
 
-@_compiled
-def advance(
-    active, steps, code, qv, x_after, x_before, ctrl_cost, contact, survive, warnings, warn_ids, error, healthy,
-    half_x, half_y, x_hist, total, terms, final_x, obs,
-    dt, forward_weight, max_steps, window, stall_distance, flip_threshold,
-    edges, unhealthy, flips, exact_contacts, survive_term,
-):
-    """One control step's bookkeeping for the ``active`` rows, just stepped; returns how many ended.
+class Rows(NamedTuple):
+    """Each simulation's running bookkeeping, updated in place (arrays over the n rows)."""
+
+    active: np.ndarray  # (n,) bool: still running
+    steps: np.ndarray  # (n,) int64: control steps run (each row's own count)
+    code: np.ndarray  # (n,) int8: the ``REASONS`` index of an ended row
+    x_before: np.ndarray  # (n,) the main body's x before the step
+    x_hist: np.ndarray  # (n, window + 1) the stall window's ring buffer
+    total: np.ndarray  # (n,) return so far
+    terms: np.ndarray  # (4, n) reward terms so far, rows ``physics.REWARD_TERMS``
+    final_x: np.ndarray  # (n,) the last finite torso x
+    obs: np.ndarray  # (n, 27) the next observation
+
+
+class Step(NamedTuple):
+    """What the step just taken produced (read only)."""
+
+    qv: np.ndarray  # (n, nq + nv) qpos then qvel
+    x_after: np.ndarray  # (n,) the main body's x after the step
+    ctrl_cost: np.ndarray  # (n,)
+    contact: np.ndarray  # (n,) contact cost
+    survive: np.ndarray  # (n,) survive reward
+    warnings: np.ndarray  # (n, warnings) MuJoCo's counts since the reset
+    error: np.ndarray  # (n,) bool: a SimulationError in this step
+    healthy: np.ndarray  # (n,) bool
+
+
+class Limits(NamedTuple):
+    """Per-simulation constants of the batch."""
+
+    warn_ids: np.ndarray  # the instability warnings (``physics.INSTABILITY_WARNINGS``)
+    half_x: np.ndarray  # (n,) the field's half size (inf on a plane)
+    half_y: np.ndarray  # (n,)
+
+
+class Rules(NamedTuple):
+    """The episode settings the bookkeeping applies (scalars)."""
+
+    dt: float  # seconds per control step
+    forward_weight: float
+    max_steps: int
+    window: int  # the stall window, steps (< 0: no stall check)
+    stall_distance: float
+    flip_threshold: float  # NaN when flips are off
+    edges: bool  # check the field's edge
+    unhealthy: bool  # end unhealthy episodes
+    flips: bool  # end flipped episodes
+    exact_contacts: bool  # sum the contact term
+    survive_term: bool  # sum the survive term
+
+
+def advance(rows: Rows, step: Step, limits: Limits, rules: Rules) -> int:
+    """One control step's bookkeeping for the ``rows.active`` rows, just stepped; returns how many ended.
 
     Per running row ``i`` (the environment's ``step`` after the physics, then
     ``rollout``'s sums): ``steps[i] += 1``; the reward ``(forward + survive) -
@@ -75,6 +123,21 @@ def advance(
     an ended row is no longer ``active``. Each row's own count ``steps[i]`` is its
     step number (rows may have started at different times: episodes handed from
     one batch to another carry theirs)."""
+    return _advance(*rows, *step, *limits, *rules)
+
+
+@_compiled
+def _advance(
+    active, steps, code, x_before, x_hist, total, terms, final_x, obs,
+    qv, x_after, ctrl_cost, contact, survive, warnings, error, healthy,
+    warn_ids, half_x, half_y,
+    dt, forward_weight, max_steps, window, stall_distance, flip_threshold,
+    edges, unhealthy, flips, exact_contacts, survive_term,
+):
+    """``advance`` on the groups' fields, in their order. Compiled functions take
+    plain arguments: numba's dispatch on named tuples costs ~13 µs a call against
+    ~4 µs (measured, 23 rows), which the tail of a generation (a few episodes left)
+    would feel."""
     n = active.shape[0]
     w1 = window + 1
     ended = 0

@@ -409,10 +409,10 @@ def test_a_busy_worker_that_cannot_give_yet_gives_from_a_later_batch(monkeypatch
 def test_a_worker_killed_around_a_handover_costs_nothing(uneven, monkeypatch, kill_on):
     """The worker continuing given-away episodes, or the one asked to give them, is
     SIGKILLed: their unfinished jobs run again from their start on a new worker."""
-    from coevo.evaluation import batch_pool
+    from coevo.evaluation import batch_pool, batch_worker
 
     jobs, want = uneven
-    send = batch_pool._Worker.send
+    send = batch_worker.Worker.send
     killed = []
 
     def send_then_kill(worker, msg):
@@ -422,7 +422,7 @@ def test_a_worker_killed_around_a_handover_costs_nothing(uneven, monkeypatch, ki
             os.kill(worker.proc.pid, signal.SIGKILL)
         return ok
 
-    monkeypatch.setattr(batch_pool._Worker, "send", send_then_kill)
+    monkeypatch.setattr(batch_worker.Worker, "send", send_then_kill)
     with batch_pool.BatchPool(2) as pool:
         assert_identical(pool.map(jobs), want)
         assert killed and killed[0] not in pool.pids() and len(pool.pids()) == 2
@@ -442,10 +442,10 @@ def test_the_pool_gives_the_references_whatever_its_size(jobs, references, proce
 
 
 def test_a_killed_pool_worker_is_replaced_and_its_share_run_again(jobs, references, monkeypatch):
-    from coevo.evaluation import batch_pool
+    from coevo.evaluation import batch_pool, batch_worker
 
     sends = []
-    send = batch_pool._Worker.send
+    send = batch_worker.Worker.send
 
     def send_then_kill(worker, msg):
         ok = send(worker, msg)
@@ -455,7 +455,7 @@ def test_a_killed_pool_worker_is_replaced_and_its_share_run_again(jobs, referenc
                 os.kill(worker.proc.pid, signal.SIGKILL)
         return ok
 
-    monkeypatch.setattr(batch_pool._Worker, "send", send_then_kill)
+    monkeypatch.setattr(batch_worker.Worker, "send", send_then_kill)
     kill_at = {1}
     with batch_pool.BatchPool(2) as pool:
         assert_identical(pool.map(jobs), references)
@@ -470,9 +470,9 @@ def test_a_killed_pool_worker_is_replaced_and_its_share_run_again(jobs, referenc
 
 def test_an_interrupted_map_leaves_no_stale_replies(jobs, references, monkeypatch):
     """Ctrl-C while the workers simulate: the next map gets its own results, not the interrupted one's."""
-    from coevo.evaluation import batch_pool
+    from coevo.evaluation import batch_pool, batch_worker
 
-    recv = batch_pool._Worker.recv
+    recv = batch_worker.Worker.recv
     interrupt = [True]
 
     def interrupted_recv(worker):
@@ -483,7 +483,7 @@ def test_an_interrupted_map_leaves_no_stale_replies(jobs, references, monkeypatc
 
     with batch_pool.BatchPool(2) as pool:
         assert pool.map(jobs[:4]) == references[:4]
-        monkeypatch.setattr(batch_pool._Worker, "recv", interrupted_recv)
+        monkeypatch.setattr(batch_worker.Worker, "recv", interrupted_recv)
         with pytest.raises(KeyboardInterrupt):
             pool.map(jobs[4:8])
         assert pool.map(jobs[8:12]) == references[8:12]

@@ -137,12 +137,13 @@ def test_advance_is_the_numpy_bookkeeping():
         run0 = want["active"].copy()
         ended_want = _reference_by_step(want, s, half, exact_contacts, survive_term)
         ended = kernel.advance(
-            got["active"], got["steps"], got["code"], got["qv"], got["x_after"], got["x_before"],
-            got["ctrl_cost"], got["contact"], got["survive"], got["warn"], np.arange(3), got["error"], got["healthy"],
-            np.full(n, half[0]), np.full(n, half[1]), got["x_hist"], got["total"], got["terms"], got["final_x"],
-            got["obs"], got["dt"], s.forward_reward_weight, got["max_steps"], s.stall_window,
-            s.stall_distance, s.flip_threshold, True, s.terminate_when_unhealthy, True, exact_contacts,
-            survive_term,
+            kernel.Rows(got["active"], got["steps"], got["code"], got["x_before"], got["x_hist"], got["total"],
+                        got["terms"], got["final_x"], got["obs"]),
+            kernel.Step(got["qv"], got["x_after"], got["ctrl_cost"], got["contact"], got["survive"], got["warn"],
+                        got["error"], got["healthy"]),
+            kernel.Limits(np.arange(3), np.full(n, half[0]), np.full(n, half[1])),
+            kernel.Rules(got["dt"], s.forward_reward_weight, got["max_steps"], s.stall_window, s.stall_distance,
+                         s.flip_threshold, True, s.terminate_when_unhealthy, True, exact_contacts, survive_term),
         )
         assert ended == ended_want
         reasons = np.array([kernel.REASONS[c] for c in got["code"]], dtype=object)
@@ -162,7 +163,7 @@ def test_kernel_compiles_without_a_writable_cache():
             "caching.CacheImpl._locator_classes = []\n"  # what numba has when nothing is writable
             "from coevo.evaluation import kernel\n"
             "assert kernel.up_z(0.0, 1.0, 0.0, 0.0) == -1.0\n"
-            "assert type(kernel.advance._cache).__name__ == 'NullCache'\n")  # not cached, still compiled
+            "assert type(kernel._advance._cache).__name__ == 'NullCache'\n")  # not cached, still compiled
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
