@@ -65,7 +65,7 @@ import mujoco
 import numpy as np
 from gymnasium.utils import seeding
 
-from coevo import controller, physics
+from coevo import ant_model, controller, physics
 from coevo import morphology as M
 from coevo.evaluation.batch import BatchEvaluator
 from coevo.evaluation.contract import usable_cpus
@@ -281,7 +281,7 @@ def batched_rate(jobs: list[Job], threads: int, ev: BatchEvaluator | BatchPool |
     model), else on a fresh ``BatchEvaluator(threads)`` (cold)."""
     own = ev is None
     if own:  # a trainer's generation builds new bodies: no spawn geometry cached from an earlier run
-        physics._geometry.clear()
+        ant_model._geometry.clear()
     elif cold:
         ev.clear()
     ev = ev or BatchEvaluator(threads)

@@ -19,6 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from coevo.constraints import ConstraintConfig
 from coevo.encoders import EncoderConfig
+from coevo.ant_settings import AntSettings
 from coevo.morphology import MorphologyBounds
 from coevo.normalisation import ObsNormConfig
 from coevo.strategies import OptimizerConfig, XNESConfig
@@ -58,6 +59,10 @@ class GenomeConfig(_Model):
         return self
 
 
+_ANT_V5 = {k: f.default for k, f in AntSettings.model_fields.items()}
+"""Ant-v5's defaults (declared once, in ``coevo.ant_settings``), quoted beside the study's."""
+
+
 class EnvConfig(_Model):
     """Episode settings, passed to ``coevo/TerrainAnt-v0`` as keywords.
 
@@ -69,13 +74,17 @@ class EnvConfig(_Model):
     episode_steps: int = Field(1000, ge=1, description="Control steps per episode (0.05 s each).")
     forward_reward_weight: float = Field(1.0, description="Weight of forward velocity (m/s) in the reward.")
     ctrl_cost_weight: float = Field(0.5, ge=0, description="Weight of Σa² in the reward.")
-    contact_cost_weight: float = Field(0.0, ge=0, description="Weight of the clipped Σcfrc_ext² (Ant-v5: 5e-4).")
-    healthy_reward: float = Field(0.0, description="Reward per step while healthy (Ant-v5: 1).")
+    contact_cost_weight: float = Field(
+        0.0, ge=0, description=f"Weight of the clipped Σcfrc_ext² (Ant-v5: {_ANT_V5['contact_cost_weight']:g})."
+    )
+    healthy_reward: float = Field(0.0, description=f"Reward per step while healthy (Ant-v5: {_ANT_V5['healthy_reward']:g}).")
     terminate_when_unhealthy: bool = Field(False, description="End the episode when the torso leaves healthy_z_range.")
     healthy_z_range: tuple[float, float] | None = Field(
         None, description="Healthy torso height range, m; None: follows the morphology."
     )
-    reset_noise_scale: float = Field(0.1, ge=0, description="Ant-v5's reset noise on qpos (uniform) and qvel (normal).")
+    reset_noise_scale: float = Field(
+        _ANT_V5["reset_noise_scale"], ge=0, description="Ant-v5's reset noise on qpos (uniform) and qvel (normal)."
+    )
     stall_window: int | None = Field(
         300, ge=1, description="End the episode when x advanced less than stall_distance over this many control steps (None: off)."
     )

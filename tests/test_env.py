@@ -11,7 +11,7 @@ import pytest
 
 import coevo  # noqa: F401  (registers the environment)
 from coevo import morphology as M
-from coevo import physics
+from coevo import ant_model, physics
 from coevo.envs.terrain_ant import TerrainAntEnv, episode_reason
 from coevo.terrains.base import TerrainData
 
@@ -154,9 +154,9 @@ def test_build_caches_leave_no_trace(terrain):
     physics.build(b, terrain)
     physics.build(b, "rough")
     again = physics.build(a, terrain)
-    physics._geometry.clear()
-    physics._terrain_spec.cache_clear()
-    physics._ant_spec.cache_clear()
+    ant_model._geometry.clear()
+    ant_model._terrain_spec.cache_clear()
+    ant_model._ant_spec.cache_clear()
     fresh = physics.build(a, terrain)
     for other in (again, fresh):
         assert other.spawn_z == first.spawn_z
@@ -172,9 +172,9 @@ def test_build_caches_leave_no_trace(terrain):
 def _assert_compiled_there(ant, path, terrain, morphology):
     """``ant.model`` is, field by field and in its statistics, what compiling the
     body on ``terrain`` from the file ``path`` with its torso at ``ant.spawn_z`` gives."""
-    spec = physics._terrain_spec(path, terrain).copy()
+    spec = ant_model._terrain_spec(path, terrain).copy()
     M.apply_to_spec(spec, morphology)
-    torso = physics._free_body(spec)
+    torso = ant_model._free_body(spec)
     torso.pos = [*torso.pos[:2], ant.spawn_z]
     there = spec.compile()
     arrays = _model_arrays(ant.model)
@@ -198,10 +198,10 @@ def test_build_is_a_compile_at_the_spawn_height(terrain, noise):
         terrain = TerrainData("field", "field", heights=rng.uniform(0, 0.7, (9, 13)), size_x=3.0, size_y=2.0)
     t = physics.resolve_terrain(terrain)
     settings = physics.AntSettings(reset_noise_scale=noise)
-    physics._geometry.clear()
+    ant_model._geometry.clear()
     for m in [M.DEFAULT_MORPHOLOGY, *(M.DEFAULT_BOUNDS.sample(rng) for _ in range(6))]:
         ant = physics.build(m, terrain, settings)
-        alone = physics._ant_spec(path).copy()
+        alone = ant_model._ant_spec(path).copy()
         M.apply_to_spec(alone, m)
         assert vars(ant.geometry) == vars(physics.body_geometry(alone.compile(), noise))
         _assert_compiled_there(ant, path, t, m)

@@ -66,27 +66,14 @@ class TerrainAntEnv(AntEnv):
         morphology: Any = None,
         terrain: Any = "flat",
         xml_file: str = "ant.xml",
-        frame_skip: int = 5,
         default_camera_config: dict[str, float | int] = DEFAULT_CAMERA_CONFIG,
-        forward_reward_weight: float = 1.0,
-        ctrl_cost_weight: float = 0.5,
-        contact_cost_weight: float = 5e-4,
-        healthy_reward: float = 1.0,
-        main_body: int | str = 1,
-        terminate_when_unhealthy: bool = True,
-        healthy_z_range: tuple[float, float] | None = None,
-        contact_force_range: tuple[float, float] = (-1.0, 1.0),
-        reset_noise_scale: float = 0.1,
-        exclude_current_positions_from_observation: bool = True,
-        include_cfrc_ext_in_observation: bool = False,
-        stall_window: int | None = None,
-        stall_distance: float = 0.01,
-        flip_threshold: float | None = None,
-        spawn_margin: float = 0.02,
         **kwargs: Any,
     ):
-        given = dict(locals())  # this call's keywords (read before anything else is bound)
-        settings = physics.AntSettings(**{k: given[k] for k in physics.AntSettings.model_fields})
+        """``morphology``, ``terrain`` and ``xml_file`` as ``physics.build`` takes them;
+        every ``physics.AntSettings`` field as a keyword (their defaults are Ant-v5's,
+        declared there once); other keywords go to ``MujocoEnv`` (``render_mode``, ...)."""
+        fields = physics.AntSettings.model_fields
+        settings = physics.AntSettings(**{k: kwargs.pop(k) for k in list(kwargs) if k in fields})
         self.settings = settings
         # built before AntEnv.__init__, which calls _initialize_simulation
         self.ant = physics.build(morphology, terrain, settings, xml_file)
@@ -94,7 +81,7 @@ class TerrainAntEnv(AntEnv):
             xml_file=xml_file,
             default_camera_config=default_camera_config,
             healthy_z_range=self.ant.healthy_z_range,
-            **{k: given[k] for k in _ANT_ENV_SETTINGS},
+            **{k: getattr(settings, k) for k in _ANT_ENV_SETTINGS},
             **kwargs,
         )
         # AntEnv pickles its own positional arguments; record ours instead
@@ -108,7 +95,7 @@ class TerrainAntEnv(AntEnv):
             **kwargs,
         )
         self._steps = 0
-        self._x_history: deque[float] = deque(maxlen=(stall_window or 0) + 1)
+        self._x_history: deque[float] = deque(maxlen=(settings.stall_window or 0) + 1)
         self._last_obs: np.ndarray | None = None
 
     # --------------------------------------------------------------- MujocoEnv hooks

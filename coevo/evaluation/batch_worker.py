@@ -30,10 +30,10 @@ def _try_send(conn: Any, msg: Any) -> bool:
 
 def clear_caches(ev: Any) -> None:
     """Drop a ``BatchEvaluator``'s cached models and this process's spawn geometry."""
-    from coevo import physics
+    from coevo import ant_model
 
     ev.close()
-    physics._geometry.clear()
+    ant_model._geometry.clear()
 
 
 POLL_EVERY = 4
