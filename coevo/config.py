@@ -13,16 +13,22 @@ field and what is allowed (:func:`format_validation_error`).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from coevo.constraints import ConstraintConfig
-from coevo.encoders import EncoderConfig
 from coevo.ant_settings import AntSettings
+from coevo.constraints import CONSTRAINTS
+from coevo.encoders import ENCODERS
 from coevo.morphology import MorphologyBounds
 from coevo.normalisation import ObsNormConfig
-from coevo.strategies import OptimizerConfig, XNESConfig
+from coevo.schedules import SCHEDULES
+from coevo.strategies import OPTIMIZERS, XNESConfig
+
+# each family's members, as the registries hold them when this module is imported
+OptimizerConfig = OPTIMIZERS.config_union()
+EncoderConfig = ENCODERS.config_union()
+ConstraintConfig = CONSTRAINTS.config_union()
 
 
 class _Model(BaseModel):
@@ -123,7 +129,7 @@ class TrainingConfig(_Model):
     terrains: TerrainList | None = Field(
         None, description="Explicit training terrains (spec strings); overrides suite."
     )
-    schedule: Literal["incremental", "random", "fixed"] = Field(
+    schedule: SCHEDULES.literal() = Field(  # type: ignore[valid-type]
         "incremental", description="Which training environment each generation uses."
     )
     fixed_index: int = Field(0, ge=0, description="With schedule=fixed: the index of the one environment in E.")

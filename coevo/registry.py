@@ -9,7 +9,7 @@ known ones.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Generic, Iterator, TypeVar
+from typing import Annotated, Any, Callable, Generic, Iterator, Literal, TypeVar, Union
 
 T = TypeVar("T")
 
@@ -26,6 +26,7 @@ class Entry(Generic[T]):
     name: str
     member: T
     description: str
+    config: Any = None  # the member's config model, where the member does not carry it as ``Config``
 
 
 class Registry(Generic[T]):
@@ -42,12 +43,12 @@ class Registry(Generic[T]):
         self.family = family
         self._entries: dict[str, Entry[T]] = {}
 
-    def register(self, name: str, member: T, description: str) -> T:
+    def register(self, name: str, member: T, description: str, config: Any = None) -> T:
         if name in self._entries:
             raise ValueError(f"{self.family} {name!r} is already registered")
         if not description or "\n" in description:
             raise ValueError(f"{self.family} {name!r} needs a one-line description")
-        self._entries[name] = Entry(name, member, description)
+        self._entries[name] = Entry(name, member, description, config)
         return member
 
     def __call__(self, name: str, description: str):
@@ -85,6 +86,19 @@ class Registry(Generic[T]):
 
     def __len__(self) -> int:
         return len(self._entries)
+
+    def config_union(self, config_of: Callable[[T], Any] = lambda member: member.Config) -> Any:
+        """The discriminated union (on ``kind``) of the members' config models, in
+        registration order: what a run config holds, derived here so a new member
+        is one module plus one registration."""
+        from pydantic import Field
+
+        models = tuple(e.config or config_of(e.member) for e in self._entries.values())
+        return Annotated[Union[models], Field(discriminator="kind")]
+
+    def literal(self) -> Any:
+        """``Literal`` of the registered names (for a config field that picks one)."""
+        return Literal[tuple(self._entries)]
 
 
 def member_config(registry: Registry, adapter: Any, spec: Any) -> Any:

@@ -33,9 +33,9 @@ Shared conventions (physical, violation, NaN returns, the one sign flip) are in
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Mapping, Union
+from typing import Any, Mapping
 
-from pydantic import BaseModel, Field, TypeAdapter
+from pydantic import BaseModel, TypeAdapter
 
 from coevo.constraints.base import (
     ConstraintConfigBase,
@@ -55,9 +55,7 @@ CONSTRAINTS.register("penalty", PenaltyHandler, "growing linear penalty on bound
 CONSTRAINTS.register("repair", RepairHandler, "clip or reflect into the bounds before simulating, no penalty")
 CONSTRAINTS.register("multiobjective", MultiObjectiveHandler, "NSGA-II order of (return, violation) told to the optimizer")
 
-ConstraintConfig = Annotated[
-    Union[PenaltyConfig, RepairConfig, MultiObjectiveConfig], Field(discriminator="kind")
-]
+ConstraintConfig = CONSTRAINTS.config_union()
 """The discriminated union a run config holds (``kind`` picks the member)."""
 
 _CONFIG_ADAPTER: TypeAdapter = TypeAdapter(ConstraintConfig)

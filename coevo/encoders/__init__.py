@@ -29,9 +29,9 @@ a registered name; a run config holds an :data:`EncoderConfig`.
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Mapping, Union
+from typing import Any, Mapping
 
-from pydantic import BaseModel, Field, TypeAdapter
+from pydantic import BaseModel, TypeAdapter
 
 from coevo.encoders.base import (
     DEFAULT_ANT_BODY,
@@ -54,7 +54,7 @@ ENCODERS.register("direct", DirectEncoder, "one gene per parameter, bounds mappe
 ENCODERS.register("cppn", CPPNEncoder, "a fixed 62-weight CPPN draws each leg segment, always in bounds")
 ENCODERS.register("fixed", FixedEncoder, "no genes: the default Ant (or a configured body), controller only")
 
-EncoderConfig = Annotated[Union[DirectConfig, CPPNConfig, FixedConfig], Field(discriminator="kind")]
+EncoderConfig = ENCODERS.config_union()
 """The discriminated union a run config holds (``kind`` picks the member)."""
 
 _CONFIG_ADAPTER: TypeAdapter = TypeAdapter(EncoderConfig)

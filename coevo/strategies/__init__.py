@@ -30,10 +30,8 @@ run config). Importing this package does not import pycma.
 
 from __future__ import annotations
 
-from typing import Annotated, Union
 
 import numpy as np
-from pydantic import Field
 
 from coevo.registry import Registry
 from coevo.strategies.base import Optimizer, State, load_state, save_state
@@ -46,8 +44,8 @@ OPTIMIZERS.register("xnes", XNES, "xNES: natural gradient on mean, step size and
 OPTIMIZERS.register("cmaes", CMAES, "CMA-ES from pycma, seeded reproducibly, quiet, no files")
 OPTIMIZERS.register("snes", SNES, "SNES: separable NES, a step size per gene (Schaul et al. 2011)")
 
-OptimizerConfig = Annotated[Union[XNESConfig, CMAESConfig, SNESConfig], Field(discriminator="kind")]
-"""Any member's config, told apart by its ``kind``."""
+OptimizerConfig = OPTIMIZERS.config_union()
+"""Any member's config, told apart by its ``kind`` (derived from the registry)."""
 
 
 def make_optimizer(

@@ -181,7 +181,7 @@ class CMAES(Optimizer):
         from cma.utilities.utils import ElapsedWCTime
 
         opt = cls.__new__(cls)
-        config = CMAESConfig.model_validate(json.loads(state["config"]))
+        config = cls.Config.model_validate(json.loads(state["config"]))
         opt._build(np.asarray(state["x0"]), config, int(state["cma_seed"]))
         opt._random.set_state({
             "bit_generator": "MT19937",

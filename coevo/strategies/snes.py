@@ -158,7 +158,7 @@ class SNES(Optimizer):
 
     @classmethod
     def _from_state(cls, state: State) -> "SNES":
-        config = SNESConfig.model_validate(json.loads(state["config"]))
+        config = cls.Config.model_validate(json.loads(state["config"]))
         opt = cls(np.asarray(state["mean"]), config, seed=0)
         opt.sigmas = np.array(state["sigmas"], dtype=np.float64)
         opt._rng = rng_from_str(state["rng"])

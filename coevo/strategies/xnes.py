@@ -256,7 +256,7 @@ class XNES(Optimizer):
 
     @classmethod
     def _from_state(cls, state: State) -> "XNES":
-        config = XNESConfig.model_validate(json.loads(state["config"]))
+        config = cls.Config.model_validate(json.loads(state["config"]))
         opt = cls(np.asarray(state["mean"]), config, seed=0)
         opt._sigma = float(state["sigma"])
         opt.B = np.array(state["B"], dtype=np.float64)

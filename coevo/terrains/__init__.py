@@ -35,12 +35,14 @@ from coevo.terrains import flat, hills, rough
 from coevo.terrains.base import TerrainData
 
 TERRAINS: Registry[Callable[..., TerrainData]] = Registry("terrain")
-TERRAINS.register("flat", flat.generate, "Ant-v5's level floor: a plane at height 0")
+TERRAINS.register("flat", flat.generate, "Ant-v5's level floor: a plane at height 0", flat.FlatConfig)
 TERRAINS.register(
-    "rough", rough.generate, "random square blocks of block_size cells, elevation range floor_height m"
+    "rough", rough.generate, "random square blocks of block_size cells, elevation range floor_height m",
+    rough.RoughConfig,
 )
 TERRAINS.register(
-    "hills", hills.generate, "fractal Perlin noise, feature size scale m, elevation range floor_height m"
+    "hills", hills.generate, "fractal Perlin noise, feature size scale m, elevation range floor_height m",
+    hills.HillsConfig,
 )
 
 from coevo.terrains.common import CELL, SIZE_X, SIZE_Y  # noqa: E402

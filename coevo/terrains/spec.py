@@ -12,23 +12,12 @@ is the terrain's name, and reads back to the same config.
 from __future__ import annotations
 
 from functools import lru_cache
-from typing import Annotated, Any, Mapping, Union
+from typing import Any, Mapping
 
-from pydantic import Field, TypeAdapter, ValidationError
+from pydantic import TypeAdapter, ValidationError
 
 from coevo.terrains.base import TerrainData
 from coevo.terrains.common import format_value, spec_string
-from coevo.terrains.flat import FlatConfig
-from coevo.terrains.hills import HillsConfig
-from coevo.terrains.rough import RoughConfig
-
-TerrainConfig = Annotated[Union[FlatConfig, RoughConfig, HillsConfig], Field(discriminator="kind")]
-"""Any terrain's config, told apart by its ``kind``. A new generator adds its
-config here and registers its ``generate`` in ``coevo.terrains.TERRAINS``."""
-
-_ADAPTER: TypeAdapter = TypeAdapter(TerrainConfig)
-_CONFIG_TYPES = (FlatConfig, RoughConfig, HillsConfig)
-
 
 def _terrains():
     from coevo.terrains import TERRAINS  # the package registers its members before importing this
@@ -36,11 +25,25 @@ def _terrains():
     return TERRAINS
 
 
+TerrainConfig = _terrains().config_union()
+"""Any terrain's config, told apart by its ``kind``: derived from ``TERRAINS``
+(each member registered with its config model), so a new generator is its module
+plus one registration."""
+
+
+def _configs() -> dict[str, type]:
+    """``kind`` -> config model, as registered now."""
+    return {e.name: e.config for e in _terrains().entries()}
+
+
+@lru_cache(maxsize=8)
+def _adapter(kinds: tuple[str, ...]) -> TypeAdapter:
+    return TypeAdapter(_terrains().config_union())
+
+
 def _known_fields(kind: str) -> list[str]:
-    for cls in _CONFIG_TYPES:
-        if cls.model_fields["kind"].default == kind:
-            return sorted(f for f in cls.model_fields if f != "kind")
-    return []
+    cls = _configs().get(kind)
+    return sorted(f for f in cls.model_fields if f != "kind") if cls is not None else []
 
 
 def _describe(error: Mapping[str, Any]) -> str:
@@ -83,7 +86,7 @@ def _validate(kind: str, params: Mapping[str, Any]) -> TerrainConfig:
             f"terrain {kind}: unknown parameter {', '.join(unknown)}; known: {names}"
         )
     try:
-        return _ADAPTER.validate_python({"kind": kind, **params})
+        return _adapter(tuple(_terrains())).validate_python({"kind": kind, **params})
     except ValidationError as e:
         errors = []
         for err in e.errors(include_url=False):
@@ -127,7 +130,7 @@ def parse_terrain_spec(text: str) -> TerrainConfig:
 def to_config(spec: str | TerrainConfig | Mapping[str, Any]) -> TerrainConfig:
     """A spec string, a config, or a mapping with a ``kind`` (as in a run config
     file), as a validated config."""
-    if isinstance(spec, _CONFIG_TYPES):
+    if isinstance(spec, tuple(_configs().values())):
         return spec
     if isinstance(spec, str):
         return parse_terrain_spec(spec)
