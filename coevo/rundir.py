@@ -148,6 +148,15 @@ def clean_stale_temp_files(run_dir: Path) -> list[str]:
     return removed
 
 
+def append_metrics(run_dir: Path, record: dict[str, Any]) -> None:
+    """Append one generation's record to ``metrics.jsonl``, flushed and fsynced (a
+    kill leaves at most the last line cut, which a resume rewrites)."""
+    with open(Path(run_dir) / METRICS_FILE, "a") as f:
+        f.write(json.dumps(record, allow_nan=True) + "\n")
+        f.flush()
+        os.fsync(f.fileno())
+
+
 def read_metrics(run_dir: Path) -> list[dict[str, Any]]:
     """The run's ``metrics.jsonl`` records; a last line cut short by a kill is skipped,
     a garbled line before it is a ValueError naming the line."""

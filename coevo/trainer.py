@@ -19,14 +19,13 @@ Each generation ``i`` (``p`` counts generations since the current phase began):
    partition owned by it; they leave E and V and training restarts (a new phase,
    a fresh optimizer) on the rest, until E is empty.
 
-Randomness: one root ``SeedSequence(config.seed)``; every component draws from a
-child keyed by what it is for (``spawn_key`` = (component, phase or generation)),
-which is what ``SeedSequence.spawn`` does, but addressable after a resume.
+Randomness: one root ``SeedSequence(config.seed)`` and a child per component
+(``coevo.seeding``). The checkpoint is ``coevo.checkpoint``'s, the run directory
+``coevo.rundir``'s.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import asdict, dataclass, field
@@ -44,7 +43,8 @@ from coevo.evaluation.contract import Evaluator, Job
 from coevo.evaluation.pool import LocalEvaluator
 from coevo.morphology import PARAM_NAMES
 from coevo.normalisation import ObsStats, fold
-from coevo.rundir import CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, load_run_config
+from coevo.generation import Episodes, finite_or_none, finite_stat, fitness_stats, repeat_prepared
+from coevo.rundir import CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, append_metrics, load_run_config
 from coevo.schedules import SCHEDULES
 from coevo.seeding import EPISODES, INIT, OPTIMIZER, SCHEDULE, VALIDATION, child_seed, int_seed
 from coevo.terrains.suites import terrain_list
@@ -66,48 +66,6 @@ class TrainerState:
     finished: bool = False
     stop_reason: str | None = None
     obs_stats: dict | None = None  # ObsStats.to_json(): observation normalisation's running sums
-
-
-@dataclass
-class _Episodes:
-    """What ``Trainer._episodes`` ran: ``(n, k)`` returns (−inf: not finite) and
-    forward distances (NaN: not simulated), episodes, control steps, the results."""
-
-    returns: np.ndarray
-    distances: np.ndarray
-    n: int
-    steps: int
-    results: list
-
-
-def _finite_stat(stat: Callable[[np.ndarray], Any], x: np.ndarray) -> float:
-    """``stat`` (np.mean, np.median) of the finite values of ``x``; NaN if there are none."""
-    f = np.asarray(x, dtype=np.float64)
-    f = f[np.isfinite(f)]
-    return float(stat(f)) if f.size else math.nan
-
-
-def _finite_or_none(x: float) -> float | None:
-    return float(x) if math.isfinite(x) else None
-
-
-def _stats(scores: np.ndarray) -> dict[str, float | None]:
-    f = scores[np.isfinite(scores)]
-    if not f.size:
-        return {"best": None, "mean": None, "median": None}
-    return {"best": float(f.max()), "mean": float(f.mean()), "median": float(np.median(f))}
-
-
-def _repeat(prep: Any, i: int, k: int) -> Any:
-    """The handler's ``Prepared`` for individual ``i`` alone, repeated ``k`` times."""
-    import dataclasses
-
-    rows = np.full(k, i)
-    fields = {}
-    for f in dataclasses.fields(prep):
-        v = getattr(prep, f.name)
-        fields[f.name] = v[rows] if isinstance(v, np.ndarray) else v
-    return type(prep)(**fields)
 
 
 class Trainer:
@@ -176,7 +134,7 @@ class Trainer:
         return weights, prepared
 
     def _episodes(self, weights: np.ndarray, morph: np.ndarray, simulate: np.ndarray,
-                  terrain_seeds: list[tuple[str, int]], steps: int) -> "_Episodes":
+                  terrain_seeds: list[tuple[str, int]], steps: int) -> "Episodes":
         """The simulated individuals' ``steps``-step episodes on each ``(terrain, seed)``."""
         jobs, where = [], []
         for i in np.flatnonzero(simulate):
@@ -184,7 +142,7 @@ class Trainer:
                 jobs.append(Job(morph[i], weights[i], terrain, seed, self.env_kwargs, steps))
                 where.append((i, j))
         results = self.evaluator.map(jobs)
-        out = _Episodes(np.zeros((len(weights), len(terrain_seeds))), np.full((len(weights), len(terrain_seeds)), np.nan),
+        out = Episodes(np.zeros((len(weights), len(terrain_seeds))), np.full((len(weights), len(terrain_seeds)), np.nan),
                         len(jobs), 0, results)
         for (i, j), r in zip(where, results):
             out.returns[i, j] = r.total_return if math.isfinite(r.total_return) else -np.inf
@@ -254,8 +212,8 @@ class Trainer:
             val = self._episodes(weights, prep.simulate_morph, one, vs, self.validation_steps)
             n_eval, n_steps = n_eval + val.n, n_steps + val.steps
             # score each validation return as the handler scores a return (return − penalty)
-            per_env = np.asarray(self.handler.score(val.returns[best], _repeat(prep, best, len(vs))), dtype=np.float64)
-            val_distance = _finite_stat(np.median, val.distances[best])
+            per_env = np.asarray(self.handler.score(val.returns[best], repeat_prepared(prep, best, len(vs))), dtype=np.float64)
+            val_distance = finite_stat(np.median, val.distances[best])
             g = float(np.mean(per_env))
             if math.isfinite(g) and (st.best_g is None or g > st.best_g):
                 added = True
@@ -293,11 +251,11 @@ class Trainer:
             **({"train_envs": envs} if k > 1 else {}),
             # statistics of the finite scores (−inf: not feasible under multiobjective,
             # or uncompilable); null when there are none
-            **_stats(scores),
-            "best_return": _finite_or_none(returns[best]),
-            "best_distance": _finite_or_none(_finite_stat(np.mean, train.distances[best])),
+            **fitness_stats(scores),
+            "best_return": finite_or_none(returns[best]),
+            "best_distance": finite_or_none(finite_stat(np.mean, train.distances[best])),
             "generalist_score": g if g is not None and math.isfinite(g) else None,
-            "validation_distance": _finite_or_none(val_distance) if validating else None,
+            "validation_distance": finite_or_none(val_distance) if validating else None,
             "validated": validating,
             "archive_added": added,
             "archive_size": len(self.archive.phase_entries(st.phase)),
@@ -378,7 +336,7 @@ class Trainer:
         try:
             while (reason := self.budget_reason()) is None:
                 record = self.step()
-                self._append_metrics(record)
+                append_metrics(self.run_dir, record)
                 if record["archive_added"] or "partitioned" in record:
                     save_archive(self.archive, self.run_dir, list(PARAM_NAMES))
                 stop = self.budget_reason()
@@ -396,14 +354,6 @@ class Trainer:
         finally:
             if self._own_evaluator:
                 self.evaluator.close()
-
-    def _append_metrics(self, record: dict[str, Any]) -> None:
-        import os
-
-        with open(self.run_dir / METRICS_FILE, "a") as f:
-            f.write(json.dumps(record, allow_nan=True) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
 
     # ------------------------------------------------------------------ checkpoint
 
