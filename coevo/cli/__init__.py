@@ -37,7 +37,7 @@ def main() -> None:
 
 
 def _commands() -> None:
-    from coevo.cli import compare, evaluate, list_strategies, render, render_terrain, report, train
+    from coevo.cli import compare, evaluate, list_strategies, render, render_terrain, report, sweep, train
 
     app.command("train")(train.train)
     app.command("evaluate")(evaluate.evaluate)
@@ -46,6 +46,7 @@ def _commands() -> None:
     app.command("render-terrain")(render_terrain.render_terrain)
     app.command("render")(render.render)
     app.command("report")(report.report)
+    app.command("sweep")(sweep.sweep)
 
 
 _commands()

@@ -82,14 +82,19 @@ def compare(
         for s in suites:
             if s not in SUITES:
                 raise ValueError(f"--suite {s!r}: unknown; known: {', '.join(SUITES.names())}")
+        expanded = _expand_sweeps(runs)
         rows = [
             run_summary(r, suites, entry=entry, episodes=episodes, workers=workers,
                         evaluate=not no_evaluate, steps=steps)
-            for r in runs
+            for r, _ in expanded
         ]
+    for row, (_, arm) in zip(rows, expanded):
+        row["arm"] = arm
+    arms = _arms(rows, suites)
     label = {"train": "interpolation", "test": "extrapolation"}
     if as_json:
-        typer.echo(json.dumps({"suites": suites, "runs": rows}, indent=1, allow_nan=True))
+        typer.echo(json.dumps({"suites": suites, "runs": rows, **({"arms": arms} if arms else {})}, indent=1,
+                              allow_nan=True))
         return
     from rich.console import Console
     from rich.table import Table
@@ -113,3 +118,52 @@ def compare(
     c = Console(width=max(160, Console().width))
     c.print(t)
     c.print("each cell: score mean ± std over the environments · median distance walked (m)")
+    if arms:
+        a = Table("arm", "runs", *[f"{label.get(s, s)} ({s}): score" for s in suites],
+                  *[f"{s}: median distance (m)" for s in suites])
+        for name, g in arms.items():
+            a.add_row(name, str(len(g["runs"])),
+                      *[f"{g['suites'][s]['mean']:.1f} ± {g['suites'][s]['mean_std']:.1f}" for s in suites],
+                      *[f"{g['suites'][s]['median_distance']:.1f} ± {g['suites'][s]['median_distance_std']:.1f}"
+                        for s in suites])
+        c.print(a)
+        c.print("per arm: the mean ± std over its runs (seeds) of each run's value")
+
+
+def _expand_sweeps(paths: list[Path]) -> list[tuple[Path, str | None]]:
+    """Each path as given, or a sweep directory's runs that exist, with their arm."""
+    from coevo.rundir import CONFIG_FILE
+    from coevo.sweep import read_plan
+
+    out: list[tuple[Path, str | None]] = []
+    for p in paths:
+        doc = read_plan(p) if Path(p).is_dir() else None
+        if doc is None:
+            out.append((Path(p), None))
+            continue
+        runs = [(Path(p) / r["name"], r["arm"]) for r in doc["runs"] if (Path(p) / r["name"] / CONFIG_FILE).is_file()]
+        if not runs:
+            raise ValueError(f"{p}: a sweep directory with no run started yet")
+        out += runs
+    return out
+
+
+def _arms(rows: list[dict], suites: list[str]) -> dict[str, dict]:
+    """Per arm of the sweeps among ``rows``: its runs and, per suite, the mean and
+    std over them of each run's score mean and median distance."""
+    import numpy as np
+
+    groups: dict[str, list[dict]] = {}
+    for r in rows:
+        if r.get("arm") is not None:
+            groups.setdefault(r["arm"], []).append(r)
+    out = {}
+    for arm, rs in groups.items():
+        per = {}
+        for s in suites:
+            means = np.array([r["suites"][s]["mean"] for r in rs], dtype=float)
+            dists = np.array([r["suites"][s].get("median_distance", np.nan) for r in rs], dtype=float)
+            per[s] = {"mean": float(np.mean(means)), "mean_std": float(np.std(means)),
+                      "median_distance": float(np.mean(dists)), "median_distance_std": float(np.std(dists))}
+        out[arm] = {"runs": [Path(r["run"]).name for r in rs], "suites": per}
+    return out

@@ -1,0 +1,60 @@
+"""``coevo sweep``: arms × seeds of one base config, each a run directory under ``--out``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from coevo.cli._errors import fail, user_errors, writable_dir
+
+
+def sweep(
+    sweep_file: Path = typer.Argument(..., help="The sweep file (TOML: base, seeds, set, workers and one table per arm, arms.NAME)."),
+    out: Path = typer.Option(..., "--out", "-o", help="Directory of the sweep's runs (<arm>-s<seed>)."),
+    backend: str = typer.Option("local", "--backend", help="local (processes here) or ray (a task per run)."),
+    address: Optional[str] = typer.Option(None, "--address", help="ray: the cluster to join (default: a local instance)."),
+    parallel: int = typer.Option(1, "--parallel", "-p", help="local: runs at a time."),
+    cpus_per_run: int = typer.Option(1, "--cpus-per-run", help="ray: CPUs each run reserves on its node."),
+    dry_run: bool = typer.Option(False, "--dry-run", help="Print the runs and their commands; run nothing."),
+) -> None:
+    """Run every arm with every seed; re-running resumes unfinished runs and keeps finished ones."""
+    if backend not in ("local", "ray"):
+        raise fail(f"--backend must be local or ray (got {backend})")
+    if address is not None and backend != "ray":
+        raise fail("--address is for --backend ray")
+    if not 1 <= parallel <= 4096:
+        raise fail(f"--parallel must be 1..4096 (got {parallel})")
+    if not 1 <= cpus_per_run <= 4096:
+        raise fail(f"--cpus-per-run must be 1..4096 (got {cpus_per_run})")
+    with user_errors():
+        from coevo.sweep import command, load_sweep, plan, write_plan
+
+        spec, base = load_sweep(sweep_file)
+        points = plan(spec, base)
+        commands = {p.name: command(p, base, out, spec.workers) for p in points}  # a changed point: one line
+        if dry_run:
+            for name, cmd in commands.items():
+                typer.echo(f"{name}: coevo {' '.join(cmd[3:])}")
+            return
+        writable_dir(out, f"--out {out}")
+        write_plan(out, sweep_file, spec, points)
+
+    def done(name: str, code: int) -> None:
+        typer.echo(f"{name}: {'done' if code == 0 else f'failed (exit {code}; {out / name}/sweep-error.txt)'}")
+
+    if backend == "local":
+        from coevo.sweep import run_local
+
+        codes = run_local(commands, out, parallel=parallel, on_done=done)
+    else:
+        with user_errors():
+            from coevo.sweep import run_ray
+
+            codes = run_ray(points, base, out, workers=spec.workers, address=address, cpus_per_run=cpus_per_run,
+                            on_done=done)
+    failed = [n for n, c in codes.items() if c]
+    typer.echo(f"{len(codes) - len(failed)} of {len(codes)} runs done in {out}" + (f"; failed: {', '.join(failed)}" if failed else ""))
+    if failed:
+        raise typer.Exit(1)

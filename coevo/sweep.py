@@ -1,0 +1,250 @@
+"""Many runs from one file: arms (named ``--set`` overrides of one base config) ×
+seeds, each a normal run directory ``<out>/<arm>-s<seed>``.
+
+A sweep file (TOML)::
+
+    base = "study.toml"            # the base config, relative to this file (none: coevo's defaults)
+    seeds = [0, 1, 2]
+    set = ["budget.env_steps=1000000"]   # for every arm
+    workers = 1                    # each run's --workers (0: one per core of where it runs)
+
+    [arms.generalist]
+    set = []
+    [arms.flat-specialist]
+    set = ['training.terrains=["flat"]', "training.schedule=fixed"]
+
+``run_local`` runs ``parallel`` points at a time as ``coevo train`` processes (killed
+with the sweep, however it ends); ``run_ray`` hands each point to Ray as a task
+(Ray schedules it on a node with the CPUs free and retries it when its node dies).
+Either way a point with a checkpoint is resumed (a finished one ends at once), so
+re-running the same sweep continues it, and each run is what ``coevo train`` alone
+gives for its config and seed. ``<out>/sweep.json`` records the plan; ``coevo
+compare <out>`` groups its runs by arm.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from coevo.rundir import CHECKPOINT_FILE
+
+SWEEP_FILE = "sweep.json"
+SWEEP_FORMAT = "coevo-sweep/1"
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+
+
+class Arm(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    set: list[str] = Field(default_factory=list, description="--set overrides of this arm.")
+
+
+class SweepSpec(BaseModel):
+    """A sweep file's contents (module docstring)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    base: str | None = Field(None, description="Base config file, relative to the sweep file; None: coevo's defaults.")
+    seeds: list[int] = Field(..., min_length=1, description="Seeds, one run per arm and seed.")
+    set: list[str] = Field(default_factory=list, description="--set overrides for every arm.")
+    workers: int = Field(1, ge=0, le=4096, description="Each run's --workers (0: one per core of where it runs).")
+    arms: dict[str, Arm] = Field(..., min_length=1, description="Named arms.")
+
+    @field_validator("arms")
+    @classmethod
+    def _names(cls, arms: dict[str, Arm]) -> dict[str, Arm]:
+        for name in arms:
+            if not _NAME.match(name):
+                raise ValueError(f"arm name {name!r}: letters, digits, '_', '.', '-' only")
+        return arms
+
+    @field_validator("seeds")
+    @classmethod
+    def _seeds(cls, seeds: list[int]) -> list[int]:
+        if len(set(seeds)) != len(seeds) or min(seeds) < 0:
+            raise ValueError("distinct seeds >= 0")
+        return seeds
+
+
+@dataclass(frozen=True)
+class Point:
+    """One run of a sweep."""
+
+    arm: str
+    seed: int
+    name: str  # <arm>-s<seed>
+    overrides: tuple[str, ...]
+
+
+def load_sweep(path: Path) -> tuple[SweepSpec, Path | None]:
+    """The sweep file and its base config's path; a bad file is one ValueError line."""
+    import tomllib
+
+    from coevo.config import format_validation_error
+
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: cannot read the sweep file ({exc})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path}: not TOML ({exc})") from None
+    try:
+        spec = SweepSpec.model_validate(data)
+    except ValidationError as exc:
+        raise ValueError(f"{path}: {format_validation_error(exc)}") from None
+    base = None if spec.base is None else (path.parent / spec.base).resolve()
+    if base is not None and not base.is_file():
+        raise ValueError(f"{path}: base {spec.base!r}: no such file ({base})")
+    return spec, base
+
+
+def plan(spec: SweepSpec, base: Path | None) -> list[Point]:
+    """Every point, arms in file order then seeds; each point's config is checked
+    now (a bad override is one line before anything runs)."""
+    from coevo.config import load_config
+
+    points = []
+    for arm, a in spec.arms.items():
+        overrides = (*spec.set, *a.set)
+        try:
+            load_config(base, list(overrides))
+        except ValueError as exc:
+            raise ValueError(f"arm {arm}: {exc}") from None
+        points += [Point(arm, s, f"{arm}-s{s}", overrides) for s in spec.seeds]
+    return points
+
+
+def command(point: Point, base: Path | None, out: Path, workers: int) -> list[str]:
+    """The ``coevo train`` command of a point: where a checkpoint exists, a resume
+    with the sweep's ``budget.*`` overrides (a larger budget extends the run); a
+    sweep whose config for the point changed otherwise is refused (ConfigError
+    naming the field), since that run is not the point any more."""
+    run = Path(out) / point.name
+    cli = [sys.executable, "-m", "coevo.cli", "train"]
+    if (run / CHECKPOINT_FILE).is_file():
+        from coevo.checkpoint import check_resumable
+        from coevo.config import load_config
+        from coevo.rundir import load_run_config
+
+        now = load_config(base, [*point.overrides, f"seed={point.seed}"]).model_dump(mode="json")
+        saved = load_run_config(run).model_dump(mode="json")
+        check_resumable(saved, now, f"the sweep ({point.name})")
+        budget = [x for o in point.overrides if o.strip().startswith("budget.") for x in ("--set", o)]
+        return [*cli, "--resume", str(run), *budget, "--workers", str(workers), "-q"]
+    cfg = ["--config", str(base)] if base is not None else []
+    sets = [x for o in point.overrides for x in ("--set", o)]
+    return [*cli, *cfg, *sets, "--seed", str(point.seed), "--out", str(run), "--workers", str(workers), "-q"]
+
+
+def write_plan(out: Path, sweep_file: Path, spec: SweepSpec, points: list[Point]) -> None:
+    from coevo.archive import atomic_write_bytes
+
+    doc = {"format": SWEEP_FORMAT, "sweep": str(Path(sweep_file).resolve()), "spec": spec.model_dump(),
+           "runs": [{"name": p.name, "arm": p.arm, "seed": p.seed} for p in points]}
+    Path(out).mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(Path(out) / SWEEP_FILE, json.dumps(doc, indent=1).encode())
+
+
+def read_plan(out: Path) -> dict[str, Any] | None:
+    """A sweep directory's plan, or None when ``out`` is not one."""
+    path = Path(out) / SWEEP_FILE
+    if not path.is_file():
+        return None
+    doc = json.loads(path.read_text())
+    return doc if doc.get("format") == SWEEP_FORMAT else None
+
+
+def _die_with_parent() -> None:
+    """In a run's process, before it starts: killed (SIGKILL) when the thread that
+    started it ends, so no run outlives the sweep (its own workers die with it)."""
+    import os
+
+    from coevo.evaluation.pool import die_with_parent
+
+    die_with_parent(os.getppid())
+
+
+def run_local(commands: dict[str, list[str]], out: Path, *, parallel: int,
+              on_done: Callable[[str, int], None] | None = None) -> dict[str, int]:
+    """Run each point's command (``command``), ``parallel`` at a time, as child
+    processes of this one (each dies with it). Returns each point's exit code."""
+    todo, running, codes = list(commands), {}, {}
+    try:
+        while todo or running:
+            while todo and len(running) < parallel:
+                name = todo.pop(0)
+                running[name] = subprocess.Popen(commands[name], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                                 text=True, preexec_fn=_die_with_parent)
+            for name, proc in list(running.items()):
+                if proc.poll() is None:
+                    continue
+                codes[name] = proc.returncode
+                _keep_error(Path(out) / name, proc.returncode, proc.stderr.read() if proc.stderr else "")
+                del running[name]
+                if on_done is not None:
+                    on_done(name, proc.returncode)
+            time.sleep(0.2)
+    finally:
+        for proc in running.values():
+            proc.kill()
+            proc.wait()
+    return codes
+
+
+def _keep_error(run: Path, code: int, stderr: str) -> None:
+    """A failed run's error output, in ``<run>/sweep-error.txt`` (removed on success)."""
+    path = run / "sweep-error.txt"
+    if code and stderr.strip():
+        run.mkdir(parents=True, exist_ok=True)
+        path.write_text(stderr.strip() + "\n")
+    elif not code and path.is_file():
+        path.unlink()
+
+
+def run_ray(points: list[Point], base: Path | None, out: Path, *, workers: int, address: str | None,
+            cpus_per_run: int, on_done: Callable[[str, int], None] | None = None) -> dict[str, int]:
+    """Each point as a Ray task reserving ``cpus_per_run`` CPUs on one node; Ray
+    retries a task whose node or worker died (``contract.RETRIES`` times), and the
+    retry resumes the run from its checkpoint (``out`` must be a path every node
+    sees). Returns each point's exit code."""
+    from coevo.evaluation.contract import RETRIES
+    from coevo.evaluation.ray_backend import import_ray
+
+    ray = import_ray()
+    own = not ray.is_initialized()
+    if own:
+        ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    try:
+        task = ray.remote(num_cpus=cpus_per_run, max_retries=RETRIES)(_ray_point)
+        refs = {task.remote(p, base, Path(out), workers): p for p in points}
+        codes = {}
+        pending = list(refs)
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            p = refs[done[0]]
+            codes[p.name] = ray.get(done[0])
+            if on_done is not None:
+                on_done(p.name, codes[p.name])
+        return codes
+    finally:
+        if own:
+            ray.shutdown()
+
+
+def _ray_point(point: Point, base: Path | None, out: Path, workers: int) -> int:
+    """One point, in a Ray worker: ``coevo train`` (or, on a retry after a lost node,
+    its resume) as a child process."""
+    proc = subprocess.run(command(point, base, out, workers), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                          text=True, preexec_fn=_die_with_parent)
+    _keep_error(out / point.name, proc.returncode, proc.stderr)
+    return proc.returncode

@@ -1,0 +1,104 @@
+"""``coevo sweep`` locally: arms × seeds as run directories, each what ``coevo
+train`` gives alone; re-running continues; ``compare`` groups the arms; bad sweep
+files are one line; a killed sweep leaves no run behind and resumes."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import psutil
+import pytest
+
+from clihelpers import assert_same_run, coevo, entry_point, write_tiny
+
+SWEEP = """
+base = "tiny.toml"
+seeds = [3, 4]
+set = ["budget.generations={generations}"]
+workers = 1
+
+[arms.both]
+set = []
+
+[arms.flat]
+set = ['training.terrains=["flat"]']
+"""
+
+
+def write_sweep(tmp: Path, generations: int = 3) -> Path:
+    write_tiny(tmp)
+    p = tmp / "small.sweep.toml"
+    p.write_text(SWEEP.format(generations=generations))
+    return p
+
+
+def test_a_sweep_is_its_runs_and_continues(tmp_path: Path):
+    sweep, out = write_sweep(tmp_path), tmp_path / "out"
+    p = coevo("sweep", str(sweep), "--out", str(out), "--parallel", "2")
+    assert "4 of 4 runs done" in p.stdout
+    names = sorted(d.name for d in out.iterdir() if d.is_dir())
+    assert names == ["both-s3", "both-s4", "flat-s3", "flat-s4"]
+    plan = json.loads((out / "sweep.json").read_text())
+    assert [r["name"] for r in plan["runs"]] == ["both-s3", "both-s4", "flat-s3", "flat-s4"]
+    # each point is the run coevo train gives alone
+    alone = tmp_path / "alone"
+    coevo("train", "-c", str(tmp_path / "tiny.toml"), "--set", "budget.generations=3", "--set",
+          'training.terrains=["flat"]', "--seed", "4", "--out", str(alone), "--workers", "1", "-q")
+    assert_same_run(out / "flat-s4", alone)
+    # the same command again: finished runs stay as they are
+    before = (out / "both-s3" / "metrics.jsonl").read_text()
+    coevo("sweep", str(sweep), "--out", str(out), "--parallel", "2")
+    assert (out / "both-s3" / "metrics.jsonl").read_text() == before
+    # a larger budget in the sweep file continues every run to it; another change is refused
+    sweep.write_text(SWEEP.format(generations=4))
+    coevo("sweep", str(sweep), "--out", str(out), "--parallel", "2")
+    assert all(len((out / n / "metrics.jsonl").read_text().splitlines()) == 4 for n in names)
+    sweep.write_text(SWEEP.format(generations=4).replace("set = []", "set = ['optimizer.sigma0=0.1']"))
+    p = coevo("sweep", str(sweep), "--out", str(out), check=False)
+    assert p.returncode == 2 and "optimizer.sigma0" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    # compare groups the seeds of each arm
+    doc = json.loads(coevo("compare", str(out), "--suite", "test", "--no-evaluate", "--json").stdout)
+    assert set(doc["arms"]) == {"both", "flat"} and doc["arms"]["both"]["runs"] == ["both-s3", "both-s4"]
+    assert [r["arm"] for r in doc["runs"]] == ["both", "both", "flat", "flat"]
+
+
+def test_a_killed_sweep_leaves_nothing_running_and_resumes(tmp_path: Path):
+    sweep, out = write_sweep(tmp_path, generations=40), tmp_path / "out"
+    p = subprocess.Popen([*entry_point(), "sweep", str(sweep), "--out", str(out), "--parallel", "2"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while not any((d / "checkpoint.npz").is_file() for d in out.glob("*-s*")) and time.time() < deadline:
+        time.sleep(0.2)
+    children = psutil.Process(p.pid).children(recursive=True)
+    assert children, "the sweep started its runs"
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    gone, alive = psutil.wait_procs(children, timeout=30)
+    assert not alive, f"runs outlived the sweep: {[c.pid for c in alive]}"
+    q = coevo("sweep", str(sweep), "--out", str(out), "--parallel", "2", check=False)
+    assert q.returncode == 0, q.stderr + q.stdout
+    for name in ("both-s3", "both-s4", "flat-s3", "flat-s4"):
+        assert (out / name / "checkpoint.npz").is_file()
+
+
+@pytest.mark.parametrize("text, needle", [
+    ("seeds = [1]\n", "arms"),
+    ("seeds = []\n[arms.a]\n", "seeds"),
+    ("seeds = [1]\n[arms.'a b']\n", "arm name"),
+    ("seeds = [1]\nbase = 'missing.toml'\n[arms.a]\n", "missing.toml"),
+    ("seeds = [1]\n[arms.a]\nset = ['optimizer.sigma0=-1']\n", "arm a: optimizer.sigma0"),
+    ("seeds = [1\n", "not TOML"),
+])
+def test_bad_sweep_files_are_one_line(tmp_path: Path, text: str, needle: str):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    p = coevo("sweep", str(f), "--out", str(tmp_path / "out"), check=False)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    (line,) = p.stderr.strip().splitlines()
+    assert needle in line, line
+    assert not (tmp_path / "out").exists()
