@@ -12,18 +12,13 @@ from __future__ import annotations
 
 import os
 import secrets
-import shutil
 import signal
-import socket
-import subprocess
-import sys
-import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 from clihelpers import assert_same_run, coevo, metrics, tiny_config
+from rayhelpers import free_port, ray_environment, ray_node, wait_none_marked
 
 from coevo.evaluation.ray_backend import INSTALL_HINT, split_contiguous
 
@@ -32,98 +27,21 @@ pytestmark = pytest.mark.ray
 TINY = tiny_config(seed=5)
 
 
-# ---------------------------------------------------------------- helpers
-
-
-def marked_processes(marker: str) -> list[int]:
-    """PIDs of live processes whose environment holds ``COEVO_RAY_TEST=marker``."""
-    import psutil
-
-    out = []
-    for p in psutil.process_iter(["pid"]):
-        try:
-            if p.environ().get("COEVO_RAY_TEST") == marker and p.status() != psutil.STATUS_ZOMBIE:
-                out.append(p.pid)
-        except (psutil.NoSuchProcess, psutil.AccessDenied, psutil.ZombieProcess):
-            continue
-    return out
-
-
-def wait_none_marked(marker: str, timeout: float = 30) -> list[int]:
-    deadline = time.time() + timeout
-    while (left := marked_processes(marker)) and time.time() < deadline:
-        time.sleep(0.25)
-    return left
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 # ---------------------------------------------------------------- fixtures
 
 
 @pytest.fixture(scope="module")
 def ray_env():
-    """Environment for everything Ray here: a private auth token (Ray >= 2.5x checks
-    one; older versions ignore it), no usage stats, a short temp dir (Unix socket
-    paths are limited to ~107 bytes) and a marker to find our processes by."""
-    pytest.importorskip("ray")
-    tmp = Path(tempfile.mkdtemp(prefix="coevo-ray-"))
-    token = tmp / "auth_token"
-    token.write_text(secrets.token_hex(32))
-    extra = {
-        "RAY_AUTH_TOKEN_PATH": str(token),
-        "RAY_USAGE_STATS_ENABLED": "0",
-        "RAY_TMPDIR": str(tmp),
-        "COEVO_RAY_TEST": secrets.token_hex(8),
-        "COLUMNS": "200",
-    }
-    with pytest.MonkeyPatch.context() as mp:
-        for k, v in extra.items():  # the in-process tests connect from this process
-            mp.setenv(k, v)
-        yield dict(os.environ)
-    shutil.rmtree(tmp, ignore_errors=True)
+    """Environment for everything Ray here (``rayhelpers.ray_environment``)."""
+    with ray_environment() as env:
+        yield env
 
 
 @pytest.fixture(scope="module")
 def cluster(ray_env):
     """A running 2-CPU Ray cluster (its head only); yields its address."""
-    port = free_port()
-    log = open(Path(ray_env["RAY_TMPDIR"]) / "head.log", "w+")
-    head = subprocess.Popen(
-        [shutil.which("ray", path=str(Path(sys.executable).parent)) or "ray", "start", "--head", f"--port={port}",
-         "--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats", "--block",
-         f"--temp-dir={ray_env['RAY_TMPDIR']}"],
-        stdout=log, stderr=subprocess.STDOUT, env=ray_env, start_new_session=True,
-    )
-    try:
-        deadline = time.time() + 120
-        while "Ray runtime started" not in Path(log.name).read_text():
-            if head.poll() is not None or time.time() > deadline:
-                raise RuntimeError(f"ray start failed:\n{Path(log.name).read_text()}")
-            time.sleep(0.2)
-        # the marker check below is not vacuous: ray start, the GCS and the raylet carry it
-        assert len(marked_processes(ray_env["COEVO_RAY_TEST"])) >= 3
-        yield f"127.0.0.1:{port}"
-        assert head.poll() is None, "the cluster must outlive the runs that joined it"
-    finally:
-        head.send_signal(signal.SIGTERM)  # --block: stops the processes it started
-        try:
-            head.wait(60)
-        except subprocess.TimeoutExpired:
-            os.killpg(head.pid, signal.SIGKILL)
-            head.wait()
-        log.close()
-        left = wait_none_marked(ray_env["COEVO_RAY_TEST"])
-        for pid in left:  # don't leave them running even if the check fails
-            try:
-                os.kill(pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
-        assert not left, f"Ray processes left after the cluster stopped: {left}"
+    with ray_node(ray_env, "head", ["--head", f"--port={free_port()}", "--num-cpus=2"]) as address:
+        yield address
 
 
 @pytest.fixture(scope="module")
