@@ -30,6 +30,8 @@ def train(
     address: Optional[str] = typer.Option(None, "--address", help="With --backend ray: join the Ray cluster at ADDR (host:port of its head); default: start a local Ray instance."),
     seed: Optional[int] = typer.Option(None, "--seed", help="The run's seed (same as --set seed=S)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress display."),
+    track: list[str] = typer.Option([], "--track", help="Also send each generation's metrics to a tracker: tensorboard (repeatable)."),
+    track_uri: Optional[str] = typer.Option(None, "--track-uri", help="Where the tracker writes (tensorboard: a log directory; default under the run)."),
 ) -> None:
     """Co-evolve body and brain; with no --config, a two-minute quickstart."""
     require_mujoco()
@@ -43,6 +45,15 @@ def train(
         _warn(f"--workers {workers}: capped at {cpus}, the CPUs this process may run on")
         workers = cpus
 
+    with user_errors():  # an unknown tracker or its missing dependency: one line, before anything starts
+        from coevo.tracking import TRACKERS, TrackerUnavailable
+
+        try:
+            tracker_types = [TRACKERS.get(t) for t in track]
+            for t in tracker_types:
+                t.check()
+        except TrackerUnavailable as exc:
+            raise ValueError(f"--track: {exc}") from None
     with user_errors():  # a bad --backend/--address, or its missing dependency: one line
         evaluator = make_evaluator(backend, workers, address)
     lock = None
@@ -91,8 +102,13 @@ def train(
                 trainer = Trainer(cfg, run_dir, evaluator=evaluator)
                 trainer.start()
                 record_provenance(run_dir)
-        with write_errors():
-            reason = _run_with_progress(trainer, quiet)
+        tracking = _start_tracking(tracker_types, trainer, track_uri)
+        try:
+            with write_errors():
+                reason = _run_with_progress(trainer, quiet, tracking)
+        finally:
+            if tracking is not None:
+                tracking.close()
     finally:
         evaluator.close()
         if lock is not None:
@@ -106,13 +122,30 @@ def _warn(message: str) -> None:
     print(f"warning: {message}", file=sys.stderr)
 
 
-def _run_with_progress(trainer, quiet: bool) -> str:
+def _start_tracking(types: list, trainer, uri: str | None):
+    """The run's trackers on their own thread (``coevo.tracking.Tracking``), or None;
+    one that cannot start is a warning, never the run's end."""
+    if not types:
+        return None
+    from coevo.tracking import Tracking
+
+    started = []
+    for t in types:
+        try:
+            started.append(t(trainer.run_dir, trainer.config.model_dump(mode="json"),
+                             first_generation=trainer.state.generation, uri=uri))
+        except Exception as exc:
+            _warn(f"tracker {t.__name__} did not start and is off for this run: {type(exc).__name__}: {exc}")
+    return Tracking(started, _warn)
+
+
+def _run_with_progress(trainer, quiet: bool, tracking=None) -> str:
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     console = Console(stderr=True)
     if quiet:
-        return trainer.run()
+        return trainer.run(on_generation=None if tracking is None else lambda tr, rec: tracking.log(rec))
     if console.width >= 116:
         columns = [
             TextColumn("gen {task.fields[gen]}"),
@@ -143,6 +176,8 @@ def _run_with_progress(trainer, quiet: bool) -> str:
         )
 
         def on_generation(tr, rec) -> None:
+            if tracking is not None:
+                tracking.log(rec)
             if rec["generalist_score"] is not None:
                 last_g[0] = f"{rec['generalist_score']:.1f}"
             elapsed = time.perf_counter() - t_start

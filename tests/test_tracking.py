@@ -1,0 +1,64 @@
+"""``coevo train --track tensorboard``: the event files hold metrics.jsonl's numbers,
+read back with TensorBoard's own reader, across a resume;
+a tracker that fails warns once and the run goes on; a missing extra is one line."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from clihelpers import coevo, metrics, write_tiny
+
+pytest.importorskip("tensorboardX")
+pytest.importorskip("tensorboard")
+
+
+def scalars(logdir: Path) -> dict[str, dict[int, float]]:
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(logdir))
+    acc.Reload()
+    return {tag: {e.step: e.value for e in acc.Scalars(tag)} for tag in acc.Tags()["scalars"]}
+
+
+def test_tensorboard_holds_the_metrics_and_a_resume_continues_them(tmp_path: Path):
+    cfg, run = write_tiny(tmp_path, generations=2), tmp_path / "run"
+    coevo("train", "-c", str(cfg), "--out", str(run), "--workers", "1", "-q", "--track", "tensorboard")
+    coevo("train", "--resume", str(run), "--set", "budget.generations=4", "--workers", "1", "-q",
+          "--track", "tensorboard")
+    got = scalars(run / "tensorboard")
+    recs = metrics(run)
+    assert [r["generation"] for r in recs] == [0, 1, 2, 3]
+    for name in ("best", "mean", "sigma", "total_env_steps", "archive_size"):
+        want = {r["generation"]: r[name] for r in recs if r[name] is not None}
+        assert got[f"coevo/{name}"] == pytest.approx(want, rel=1e-6), name  # event files hold float32
+    assert set(got["coevo/generalist_score"]) == {r["generation"] for r in recs if r["generalist_score"] is not None}
+
+
+def test_a_failing_tracker_warns_once_and_the_run_goes_on(tmp_path: Path):
+    cfg, run = write_tiny(tmp_path, generations=3), tmp_path / "run"
+    blocker = tmp_path / "afile"
+    blocker.write_text("not a directory")
+    p = coevo("train", "-c", str(cfg), "--out", str(run), "--workers", "1", "-q", "--track", "tensorboard",
+              "--track-uri", str(blocker / "logs"))
+    assert p.returncode == 0
+    warnings = [l for l in p.stderr.splitlines() if l.startswith("warning: tracker")]
+    assert len(warnings) == 1, p.stderr
+    assert len(metrics(run)) == 3
+
+
+def test_a_missing_tracker_extra_is_one_line(tmp_path: Path):
+    fake = tmp_path / "no-tbx" / "tensorboardX"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text("raise ImportError('No module named tensorboardX')\n")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(fake.parent), os.environ.get("PYTHONPATH")])))
+    p = coevo("train", "-c", str(write_tiny(tmp_path)), "--out", str(tmp_path / "run"), "--track", "tensorboard",
+              env=env, check=False)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    (line,) = p.stderr.strip().splitlines()
+    assert 'pip install "coevo[tensorboard]"' in line
+    assert not (tmp_path / "run").exists()
+    p = coevo("train", "-c", str(write_tiny(tmp_path)), "--out", str(tmp_path / "run"), "--track", "wandb", check=False)
+    assert p.returncode == 2 and "unknown tracker 'wandb'" in p.stderr
