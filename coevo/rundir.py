@@ -39,6 +39,7 @@ CHECKPOINT_FILE = "checkpoint.npz"
 LOCK_FILE = ".lock"
 PROVENANCE_FILE = "provenance.json"
 RUN_FILES = {CONFIG_FILE, METRICS_FILE, ARCHIVE_JSON, ARCHIVE_NPZ, CHECKPOINT_FILE, PROVENANCE_FILE, LOCK_FILE,
+             "tensorboard", "mlruns", "mlflow-run-id",  # the trackers' (coevo.tracking)
              "MUJOCO_LOG.TXT"}  # MuJoCo's log: earlier versions of coevo let it write one there
 """What ``coevo train`` writes into a run directory before its first checkpoint."""
 

@@ -11,8 +11,6 @@ import pytest
 
 from clihelpers import coevo, metrics, write_tiny
 
-pytest.importorskip("tensorboardX")
-pytest.importorskip("tensorboard")
 
 
 def scalars(logdir: Path) -> dict[str, dict[int, float]]:
@@ -24,6 +22,8 @@ def scalars(logdir: Path) -> dict[str, dict[int, float]]:
 
 
 def test_tensorboard_holds_the_metrics_and_a_resume_continues_them(tmp_path: Path):
+    pytest.importorskip("tensorboardX")
+    pytest.importorskip("tensorboard")
     cfg, run = write_tiny(tmp_path, generations=2), tmp_path / "run"
     coevo("train", "-c", str(cfg), "--out", str(run), "--workers", "1", "-q", "--track", "tensorboard")
     coevo("train", "--resume", str(run), "--set", "budget.generations=4", "--workers", "1", "-q",
@@ -37,12 +37,36 @@ def test_tensorboard_holds_the_metrics_and_a_resume_continues_them(tmp_path: Pat
     assert set(got["coevo/generalist_score"]) == {r["generation"] for r in recs if r["generalist_score"] is not None}
 
 
-def test_a_failing_tracker_warns_once_and_the_run_goes_on(tmp_path: Path):
+def test_mlflow_holds_params_metrics_and_files_in_a_real_store(tmp_path: Path):
+    pytest.importorskip("mlflow")
+    from mlflow.tracking import MlflowClient
+
+    cfg, run = write_tiny(tmp_path, generations=2), tmp_path / "run"
+    coevo("train", "-c", str(cfg), "--out", str(run), "--workers", "1", "-q", "--track", "mlflow")
+    coevo("train", "--resume", str(run), "--set", "budget.generations=3", "--workers", "1", "-q", "--track", "mlflow")
+    os.environ.setdefault("MLFLOW_ALLOW_FILE_STORE", "true")
+    client = MlflowClient(tracking_uri=(run / "mlruns").resolve().as_uri())
+    (found,) = client.search_runs([client.get_experiment_by_name("coevo").experiment_id])
+    assert found.info.run_id == (run / "mlflow-run-id").read_text().strip()  # the resume continued it
+    assert found.info.run_name == "run" and found.info.status == "FINISHED"
+    assert found.data.params["seed"] == "3" and found.data.params["optimizer.kind"] == "xnes"
+    recs = metrics(run)
+    history = {m.step: m.value for m in client.get_metric_history(found.info.run_id, "best")}
+    assert history == {r["generation"]: r["best"] for r in recs}
+    assert {a.path for a in client.list_artifacts(found.info.run_id)} >= {"archive.json", "archive.npz", "metrics.jsonl"}
+
+
+@pytest.mark.parametrize("tracker", ["tensorboard", "mlflow"])
+def test_a_failing_tracker_warns_once_and_the_run_goes_on(tmp_path: Path, tracker: str):
+    pytest.importorskip({"tensorboard": "tensorboardX", "mlflow": "mlflow"}[tracker])
+    from rayhelpers import free_port
+
     cfg, run = write_tiny(tmp_path, generations=3), tmp_path / "run"
     blocker = tmp_path / "afile"
     blocker.write_text("not a directory")
-    p = coevo("train", "-c", str(cfg), "--out", str(run), "--workers", "1", "-q", "--track", "tensorboard",
-              "--track-uri", str(blocker / "logs"))
+    uri = str(blocker / "logs") if tracker == "tensorboard" else f"http://127.0.0.1:{free_port()}"  # nobody there
+    p = coevo("train", "-c", str(cfg), "--out", str(run), "--workers", "1", "-q", "--track", tracker,
+              "--track-uri", uri, extra_env={"MLFLOW_HTTP_REQUEST_MAX_RETRIES": "0"})
     assert p.returncode == 0
     warnings = [l for l in p.stderr.splitlines() if l.startswith("warning: tracker")]
     assert len(warnings) == 1, p.stderr

@@ -30,8 +30,8 @@ def train(
     address: Optional[str] = typer.Option(None, "--address", help="With --backend ray: join the Ray cluster at ADDR (host:port of its head); default: start a local Ray instance."),
     seed: Optional[int] = typer.Option(None, "--seed", help="The run's seed (same as --set seed=S)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress display."),
-    track: list[str] = typer.Option([], "--track", help="Also send each generation's metrics to a tracker: tensorboard (repeatable)."),
-    track_uri: Optional[str] = typer.Option(None, "--track-uri", help="Where the tracker writes (tensorboard: a log directory; default under the run)."),
+    track: list[str] = typer.Option([], "--track", help="Also send each generation's metrics to a tracker: tensorboard, mlflow (repeatable)."),
+    track_uri: Optional[str] = typer.Option(None, "--track-uri", help="Where the tracker writes (tensorboard: a log directory; mlflow: a tracking URI); default: under the run."),
 ) -> None:
     """Co-evolve body and brain; with no --config, a two-minute quickstart."""
     require_mujoco()
@@ -123,20 +123,21 @@ def _warn(message: str) -> None:
 
 
 def _start_tracking(types: list, trainer, uri: str | None):
-    """The run's trackers on their own thread (``coevo.tracking.Tracking``), or None;
-    one that cannot start is a warning, never the run's end."""
+    """The run's trackers, started and fed on their own thread (``coevo.tracking.Tracking``),
+    or None; one that cannot start or fails is a warning, never the run's end."""
     if not types:
         return None
+    import functools
+
     from coevo.tracking import Tracking
 
-    started = []
+    config = trainer.config.model_dump(mode="json")
+    starters = []
     for t in types:
-        try:
-            started.append(t(trainer.run_dir, trainer.config.model_dump(mode="json"),
-                             first_generation=trainer.state.generation, uri=uri))
-        except Exception as exc:
-            _warn(f"tracker {t.__name__} did not start and is off for this run: {type(exc).__name__}: {exc}")
-    return Tracking(started, _warn)
+        start = functools.partial(t, trainer.run_dir, config, first_generation=trainer.state.generation, uri=uri)
+        start.name = t.__name__  # type: ignore[attr-defined]
+        starters.append(start)
+    return Tracking(starters, _warn)
 
 
 def _run_with_progress(trainer, quiet: bool, tracking=None) -> str:

@@ -4,7 +4,9 @@ the source of truth): ``coevo train --track NAME``.
 Members (registry ``TRACKERS``, one module each):
 
 - ``tensorboard`` (``tensorboard.py``): event files under ``<run>/tensorboard``
-  (``pip install "coevo[tensorboard]"``).
+  (``pip install "coevo[tensorboard]"``);
+- ``mlflow`` (``mlflow.py``): an MLflow run, in ``<run>/mlruns`` or at
+  ``--track-uri`` (``pip install "coevo[mlflow]"``).
 
 A tracker is made with the run directory and the resolved config, gets each
 generation's record (``log``) and is closed at the end (``close``). It runs on a
@@ -16,9 +18,11 @@ from __future__ import annotations
 
 from coevo.registry import Registry
 from coevo.tracking.base import Tracker, Tracking, TrackerUnavailable
+from coevo.tracking.mlflow import MLflowTracker
 from coevo.tracking.tensorboard import TensorBoardTracker
 
 TRACKERS: Registry[type[Tracker]] = Registry("tracker")
 TRACKERS.register("tensorboard", TensorBoardTracker, "TensorBoard event files under <run>/tensorboard (tensorboardX)")
+TRACKERS.register("mlflow", MLflowTracker, "an MLflow run: params, metrics per generation, the run's files as artifacts")
 
 __all__ = ["TRACKERS", "Tracker", "TrackerUnavailable", "Tracking"]

@@ -40,14 +40,17 @@ def scalars(record: dict[str, Any]) -> dict[str, float]:
 
 
 class Tracking:
-    """The run's trackers on one thread behind a queue: ``log`` returns at once; a
-    tracker that raises is reported once (``warn``) and dropped; ``close`` waits at
-    most ``timeout`` seconds for them to finish."""
+    """The run's trackers on one thread behind a queue: they are started there
+    (``starters``: one callable each, returning the tracker), ``log`` returns at
+    once, a tracker that raises (at its start too: a server that does not answer)
+    is reported once (``warn``) and dropped, and ``close`` waits at most ``timeout``
+    seconds for them to finish (the thread is a daemon: it never holds the process)."""
 
-    def __init__(self, trackers: list[Tracker], warn: Callable[[str], None], timeout: float = 30.0) -> None:
-        self.trackers, self.warn, self.timeout = list(trackers), warn, timeout
+    def __init__(self, starters: list[Callable[[], Tracker]], warn: Callable[[str], None], timeout: float = 30.0) -> None:
+        self.warn, self.timeout = warn, timeout
+        self.trackers: list[Tracker] = []
         self._queue: queue.Queue = queue.Queue()
-        self._thread = threading.Thread(target=self._serve, name="coevo-tracking", daemon=True)
+        self._thread = threading.Thread(target=self._serve, args=(list(starters),), name="coevo-tracking", daemon=True)
         self._thread.start()
 
     def log(self, record: dict[str, Any]) -> None:
@@ -59,7 +62,13 @@ class Tracking:
         if self._thread.is_alive():
             self.warn(f"trackers did not finish within {self.timeout:.0f} s; the run's own files are complete")
 
-    def _serve(self) -> None:
+    def _serve(self, starters: list[Callable[[], Tracker]]) -> None:
+        for start in starters:
+            try:
+                self.trackers.append(start())
+            except Exception as exc:
+                self.warn(f"tracker {getattr(start, 'name', 'tracker')} did not start and is off for this run: "
+                          f"{type(exc).__name__}: {_first_line(exc)}")
         while True:
             what, record = self._queue.get()
             for t in list(self.trackers):
@@ -67,6 +76,12 @@ class Tracking:
                     t.log(record) if what == "log" else t.close()
                 except Exception as exc:  # a tracker's failure is never the run's
                     self.trackers.remove(t)
-                    self.warn(f"tracker {type(t).__name__} failed and is off for this run: {type(exc).__name__}: {exc}")
+                    self.warn(f"tracker {type(t).__name__} failed and is off for this run: "
+                              f"{type(exc).__name__}: {_first_line(exc)}")
             if what == "close":
                 return
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else "(no message)"

@@ -1,0 +1,82 @@
+"""``--track mlflow``: the run as an MLflow run (experiment ``coevo``, named after
+the run directory): the resolved config as params (``section.key``), each
+generation's numbers as metrics (step = generation), and at the end the archive,
+config, metrics and report as artifacts. ``--track-uri``: a tracking server
+(``http://...``) or store; default a local file store ``<run>/mlruns`` (MLflow 3
+keeps its file store in maintenance mode; coevo opts in to it for that default,
+``MLFLOW_ALLOW_FILE_STORE``). A resume continues the same MLflow run (its id is in
+``<run>/mlflow-run-id``). Needs ``pip install "coevo[mlflow]"`` (mlflow-skinny).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+from coevo.tracking.base import Tracker, TrackerUnavailable, scalars
+
+STORE_DIR = "mlruns"
+RUN_ID_FILE = "mlflow-run-id"
+EXPERIMENT = "coevo"
+ARTIFACTS = ("config.yaml", "metrics.jsonl", "archive.json", "archive.npz", "provenance.json", "report")
+
+
+def _flat(d: Any, prefix: str = "") -> dict[str, str]:
+    if isinstance(d, dict):
+        out: dict[str, str] = {}
+        for k, v in d.items():
+            out.update(_flat(v, f"{prefix}{k}."))
+        return out
+    return {prefix[:-1]: str(d)[:6000]}
+
+
+class MLflowTracker(Tracker):
+    @classmethod
+    def check(cls) -> None:
+        try:
+            import mlflow  # noqa: F401
+        except ImportError:
+            raise TrackerUnavailable('the mlflow tracker needs MLflow: pip install "coevo[mlflow]"', name="mlflow") from None
+
+    def __init__(self, run_dir: Path, config: dict[str, Any], *, first_generation: int, uri: str | None) -> None:
+        self.check()
+        from mlflow.entities import Param
+        from mlflow.tracking import MlflowClient
+
+        self.run_dir = Path(run_dir)
+        if uri is None:
+            uri = (self.run_dir / STORE_DIR).resolve().as_uri()
+        if uri.startswith("file:") or "://" not in uri:
+            os.environ.setdefault("MLFLOW_ALLOW_FILE_STORE", "true")
+        self.client = MlflowClient(tracking_uri=uri)
+        id_file = self.run_dir / RUN_ID_FILE
+        if first_generation and id_file.is_file():  # a resume: the same MLflow run
+            self.run_id = id_file.read_text().strip()
+            self.client.update_run(self.run_id, status="RUNNING")
+        else:
+            exp = self.client.get_experiment_by_name(EXPERIMENT)
+            exp_id = exp.experiment_id if exp is not None else self.client.create_experiment(EXPERIMENT)
+            run = self.client.create_run(exp_id, run_name=self.run_dir.name, tags={"coevo.run_dir": str(self.run_dir)})
+            self.run_id = run.info.run_id
+            id_file.write_text(self.run_id + "\n")
+            params = [Param(k, v) for k, v in sorted(_flat(config).items())]
+            for i in range(0, len(params), 100):  # MLflow takes at most 100 params a batch
+                self.client.log_batch(self.run_id, params=params[i:i + 100])
+
+    def log(self, record: dict[str, Any]) -> None:
+        import time
+
+        from mlflow.entities import Metric
+
+        now, step = int(time.time() * 1000), int(record["generation"])
+        self.client.log_batch(self.run_id, metrics=[Metric(k, v, now, step) for k, v in scalars(record).items()])
+
+    def close(self) -> None:
+        for name in ARTIFACTS:
+            path = self.run_dir / name
+            if path.is_dir():
+                self.client.log_artifacts(self.run_id, str(path), artifact_path=name)
+            elif path.is_file():
+                self.client.log_artifact(self.run_id, str(path))
+        self.client.set_terminated(self.run_id)
