@@ -23,6 +23,14 @@ from coevo.archive import Archive, atomic_write_bytes, npz_bytes
 
 CHECKPOINT_FORMAT = "coevo-checkpoint/1"
 
+RESUMABLE = "budget."
+"""The one part of a run's config a resume may change (to extend the run)."""
+
+
+def resumable_override(override: str) -> bool:
+    """Whether a ``key=value`` override may go with a resume."""
+    return override.strip().startswith(RESUMABLE)
+
 
 @dataclass(frozen=True)
 class Checkpoint:
@@ -84,7 +92,7 @@ def check_resumable(saved: dict[str, Any], now: dict[str, Any], config_file: str
 
     a, b = flat(saved), flat(now)
     for key in sorted(set(a) | set(b)):
-        if key.startswith("budget."):
+        if key.startswith(RESUMABLE):
             old, new = a.get(key), b.get(key)
             if old is not None and new is not None and new < old or old is None and new is not None:
                 raise ConfigError(f"{key}: a resume may only extend the budget ({old} -> {new}); nothing was changed")

@@ -127,7 +127,7 @@ DEFAULT_BOUNDS = MorphologyBounds()
 def check_smallest_body_builds(bounds: MorphologyBounds) -> None:
     """Refuse bounds whose smallest body MuJoCo cannot build: its neighbourhood
     would never be simulated and the archive would stay empty (ValueError)."""
-    from coevo.physics import build
+    from coevo.ant_model import build
     from coevo.terrains import make_terrain
 
     try:

@@ -67,7 +67,7 @@ import mujoco
 import numpy as np
 
 from coevo.ant_model import (  # noqa: F401  (the build half of physics, re-exported)
-    HFIELD_BASE, TERRAIN_HFIELD, AntModel, BodyGeometry, _default_standing_height, _geometry, ant_xml_path,
+    HFIELD_BASE, TERRAIN_HFIELD, AntModel, BodyGeometry, ant_xml_path,
     body_geometry, build, healthy_z_range, max_tilt, resolve_terrain, spawn_height,
 )
 from coevo.ant_settings import ANT_V5_HEALTHY_Z_RANGE, AntSettings  # noqa: F401  (re-exported)

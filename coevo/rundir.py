@@ -126,7 +126,7 @@ def check_new_run_dir(run_dir: Path, what: str = "") -> None:
         return
     if not run_dir.is_dir():
         raise ValueError(f"{what + ' ' if what else ''}{run_dir}: not a directory")
-    if (run_dir / "checkpoint.npz").exists():
+    if (run_dir / CHECKPOINT_FILE).exists():
         raise FileExistsError(f"{what + ' ' if what else ''}{run_dir}: a run is already there; resume it instead")
     other = sorted(p.name for p in run_dir.iterdir() if p.name not in RUN_FILES and not _temp_file(p.name))
     if other:

@@ -24,8 +24,12 @@ compare <out>`` groups its runs by arm.
 
 from __future__ import annotations
 
+import ctypes
+import functools
 import json
+import os
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -112,12 +116,15 @@ def plan(spec: SweepSpec, base: Path | None) -> list[Point]:
     """Every point, arms in file order then seeds; each point's config is checked
     now (a bad override is one line before anything runs)."""
     from coevo.config import load_config
+    from coevo.morphology import check_smallest_body_builds
 
     points = []
     for arm, a in spec.arms.items():
         overrides = (*spec.set, *a.set)
         try:
-            load_config(base, list(overrides))
+            cfg = load_config(base, list(overrides))
+            if cfg.encoder.kind != "fixed":
+                check_smallest_body_builds(cfg.morphology)
         except ValueError as exc:
             raise ValueError(f"arm {arm}: {exc}") from None
         points += [Point(arm, s, f"{arm}-s{s}", overrides) for s in spec.seeds]
@@ -139,7 +146,8 @@ def command(point: Point, base: Path | None, out: Path, workers: int) -> list[st
         now = load_config(base, [*point.overrides, f"seed={point.seed}"]).model_dump(mode="json")
         saved = load_run_config(run).model_dump(mode="json")
         check_resumable(saved, now, f"the sweep ({point.name})")
-        budget = [x for o in point.overrides if o.strip().startswith("budget.") for x in ("--set", o)]
+        budget = [x for k, v in now["budget"].items() if v is not None and v != saved["budget"].get(k)
+                  for x in ("--set", f"budget.{k}={v}")]  # a budget raised in the sweep or in its base
         return [*cli, "--resume", str(run), *budget, "--workers", str(workers), "-q"]
     cfg = ["--config", str(base)] if base is not None else []
     sets = [x for o in point.overrides for x in ("--set", o)]
@@ -164,14 +172,44 @@ def read_plan(out: Path) -> dict[str, Any] | None:
     return doc if doc.get("format") == SWEEP_FORMAT else None
 
 
-def _die_with_parent() -> None:
-    """In a run's process, before it starts: killed (SIGKILL) when the thread that
-    started it ends, so no run outlives the sweep (its own workers die with it)."""
-    import os
+@functools.lru_cache(maxsize=1)
+def _prctl():
+    """libc's ``prctl``, looked up in the parent (nothing is loaded between fork and exec)."""
+    try:
+        return ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):  # pragma: no cover - not Linux
+        return None
 
-    from coevo.evaluation.pool import die_with_parent
 
-    die_with_parent(os.getppid())
+def _dies_with(parent: int) -> Callable[[], None]:
+    """A ``preexec_fn``: the run's process is killed (SIGKILL) when the thread of
+    ``parent`` that started it ends, so no run outlives the sweep (its own workers
+    die with it); if the sweep is already gone, it ends at once."""
+    prctl = _prctl()
+
+    def preexec() -> None:
+        if prctl is not None:
+            prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+        if os.getppid() != parent:
+            os._exit(1)
+
+    return preexec
+
+
+def error_file(out: Path, name: str) -> Path:
+    """Where a failed run's error output goes: beside its run directory, not in it."""
+    return Path(out) / f"{name}.error.txt"
+
+
+def _launch(cmd: list[str], err: Path) -> subprocess.Popen:
+    with open(err, "w") as f:  # a file, not a pipe: a long error cannot block the run
+        return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=f, preexec_fn=_dies_with(os.getpid()))
+
+
+def _settle(err: Path, code: int) -> None:
+    """Keep a failed run's error output; drop an empty or successful one."""
+    if err.is_file() and (code == 0 or not err.read_text().strip()):
+        err.unlink()
 
 
 def run_local(commands: dict[str, list[str]], out: Path, *, parallel: int,
@@ -183,13 +221,12 @@ def run_local(commands: dict[str, list[str]], out: Path, *, parallel: int,
         while todo or running:
             while todo and len(running) < parallel:
                 name = todo.pop(0)
-                running[name] = subprocess.Popen(commands[name], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                                 text=True, preexec_fn=_die_with_parent)
+                running[name] = _launch(commands[name], error_file(out, name))
             for name, proc in list(running.items()):
                 if proc.poll() is None:
                     continue
                 codes[name] = proc.returncode
-                _keep_error(Path(out) / name, proc.returncode, proc.stderr.read() if proc.stderr else "")
+                _settle(error_file(out, name), proc.returncode)
                 del running[name]
                 if on_done is not None:
                     on_done(name, proc.returncode)
@@ -199,16 +236,6 @@ def run_local(commands: dict[str, list[str]], out: Path, *, parallel: int,
             proc.kill()
             proc.wait()
     return codes
-
-
-def _keep_error(run: Path, code: int, stderr: str) -> None:
-    """A failed run's error output, in ``<run>/sweep-error.txt`` (removed on success)."""
-    path = run / "sweep-error.txt"
-    if code and stderr.strip():
-        run.mkdir(parents=True, exist_ok=True)
-        path.write_text(stderr.strip() + "\n")
-    elif not code and path.is_file():
-        path.unlink()
 
 
 def run_ray(points: list[Point], base: Path | None, out: Path, *, workers: int, address: str | None,
@@ -226,13 +253,17 @@ def run_ray(points: list[Point], base: Path | None, out: Path, *, workers: int, 
         ray.init(address=address, include_dashboard=False, log_to_driver=False)
     try:
         task = ray.remote(num_cpus=cpus_per_run, max_retries=RETRIES)(_ray_point)
-        refs = {task.remote(p, base, Path(out), workers): p for p in points}
+        refs = {task.remote(p, base, Path(out).resolve(), workers): p for p in points}
         codes = {}
         pending = list(refs)
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
             p = refs[done[0]]
-            codes[p.name] = ray.get(done[0])
+            try:
+                codes[p.name] = ray.get(done[0])
+            except ray.exceptions.RayError as exc:  # its node or worker died RETRIES + 1 times
+                error_file(out, p.name).write_text(f"ray: {type(exc).__name__}: {str(exc).strip().splitlines()[0]}\n")
+                codes[p.name] = -1
             if on_done is not None:
                 on_done(p.name, codes[p.name])
         return codes
@@ -244,7 +275,8 @@ def run_ray(points: list[Point], base: Path | None, out: Path, *, workers: int, 
 def _ray_point(point: Point, base: Path | None, out: Path, workers: int) -> int:
     """One point, in a Ray worker: ``coevo train`` (or, on a retry after a lost node,
     its resume) as a child process."""
-    proc = subprocess.run(command(point, base, out, workers), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                          text=True, preexec_fn=_die_with_parent)
-    _keep_error(out / point.name, proc.returncode, proc.stderr)
-    return proc.returncode
+    err = error_file(out, point.name)
+    proc = _launch(command(point, base, out, workers), err)
+    code = proc.wait()
+    _settle(err, code)
+    return code

@@ -36,7 +36,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from coevo.archive import Archive, ArchiveEntry, Partition, atomic_write_bytes, save_archive
-from coevo.checkpoint import check_resumable, read_checkpoint, records_before, write_checkpoint
+from coevo.checkpoint import check_resumable, read_checkpoint, records_before, resumable_override, write_checkpoint
 from coevo.config import RunConfig, dump_config
 from coevo.controller import N_PARAMS
 from coevo.evaluation.contract import Evaluator, Job
@@ -374,7 +374,7 @@ class Trainer:
 
         run_dir = Path(run_dir)
         for o in overrides or []:
-            if not o.strip().startswith("budget."):
+            if not resumable_override(o):
                 raise ConfigError(f"{o}: a resumed run may change only budget.*")
         config = load_run_config(run_dir, overrides)
         if not (run_dir / CHECKPOINT_FILE).is_file():

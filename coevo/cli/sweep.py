@@ -38,11 +38,21 @@ def sweep(
             for name, cmd in commands.items():
                 typer.echo(f"{name}: coevo {' '.join(cmd[3:])}")
             return
+        if backend == "ray":
+            from coevo.evaluation.ray_backend import INSTALL_HINT
+
+            try:
+                import ray  # noqa: F401  (only whether it imports)
+            except ImportError:
+                raise ValueError(f"--backend ray: {INSTALL_HINT}") from None
         writable_dir(out, f"--out {out}")
         write_plan(out, sweep_file, spec, points)
 
+    from coevo.sweep import error_file
+
     def done(name: str, code: int) -> None:
-        typer.echo(f"{name}: {'done' if code == 0 else f'failed (exit {code}; {out / name}/sweep-error.txt)'}")
+        err = error_file(out, name)
+        typer.echo(f"{name}: " + ("done" if code == 0 else f"failed (exit {code}" + (f"; {err})" if err.is_file() else ")")))
 
     if backend == "local":
         from coevo.sweep import run_local

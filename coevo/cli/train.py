@@ -70,8 +70,10 @@ def train(
                     raise ValueError("--resume takes the run's own config: drop --config, --out and --seed")
                 if not resume.is_dir():
                     raise FileNotFoundError(f"--resume {resume}: no such run directory")
+                from coevo.checkpoint import resumable_override
+
                 for o in set_:  # the library says the same without the flags
-                    if not o.strip().startswith("budget."):
+                    if not resumable_override(o):
                         raise ValueError(f"--set {o}: with --resume only budget.* can change")
                 for name, why in ((CONFIG_FILE, "not a run directory"), (CHECKPOINT_FILE, "nothing to resume")):
                     if not (resume / name).is_file():

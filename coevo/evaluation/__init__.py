@@ -3,8 +3,15 @@
 - ``rollout`` (``rollout.py``): one episode of the real Gymnasium environment
   ``coevo/TerrainAnt-v0`` driven by the controller, the reference evaluation
   path; returns an ``EpisodeResult``.
-- ``pool`` (``pool.py``): many episodes, in this process or on worker processes.
-- ``suite`` (``suite.py``): scores over a terrain suite.
+- ``contract`` (``contract.py``): what every backend shares: ``Job``,
+  ``EpisodeResult``, the ``Evaluator`` protocol, the worker count and retry policy.
+- ``backends`` (``backends.py``): the registry of backends (``make_evaluator``):
+  ``process`` (``pool.py``: the reference path on worker processes), ``batch``
+  (``batch_pool.py`` and ``batch_worker.py``: ``mujoco.batch`` on worker processes),
+  ``batch-threads`` (``batch.py``, with ``batch_models.py``, ``batch_episodes.py``
+  and the compiled bookkeeping ``kernel.py``), ``ray`` (``ray_backend.py``).
+- ``suite`` (``suite.py``): scores over a terrain suite; ``cache.py``: the same for
+  ``report`` and ``compare``, cached on disk.
 
 Nothing heavy is imported here: ``from coevo.evaluation.rollout import rollout``.
 """

@@ -71,7 +71,7 @@ from typing import Any, Protocol, Sequence
 import numpy as np
 from mujoco import batch as mjbatch
 
-from coevo.evaluation.batch_episodes import MIN_LEFT, MOVED, Episodes, MovedEpisode  # noqa: F401  (MIN_LEFT: re-exported)
+from coevo.evaluation.batch_episodes import MIN_LEFT, MOVED, Episodes, MovedEpisode  # noqa: F401  (MIN_LEFT, MOVED: re-exported)
 from coevo.evaluation.batch_models import ModelCache, Prepared, layout, models_for, prepare, trim_heap, weights_of
 from coevo.evaluation.contract import Job, invalid_model_result, worker_count
 from coevo.evaluation.pool import run_job
@@ -202,7 +202,6 @@ class BatchEvaluator:
     def __exit__(self, *exc: Any) -> None:
         self.close()
 
-    # ------------------------------------------------------------------ models
 
 def _step(b: mjbatch.Batch, ids: np.ndarray, nstep: int) -> np.ndarray:
     """``Batch.step`` of ``ids``; returns which of them raised (``SimulationError``)."""

@@ -28,7 +28,7 @@ MOVED = "moved"
 
 
 _TERM_KEYS = physics.REWARD_TERMS
-assert _TERM_KEYS == ("reward_forward", "reward_ctrl", "reward_contact", "reward_survive")  # _Episodes.terms rows
+assert _TERM_KEYS == ("reward_forward", "reward_ctrl", "reward_contact", "reward_survive")  # Episodes.terms rows
 
 
 

@@ -1,7 +1,7 @@
 """The batch path's job triage and models: which jobs ``mujoco.batch`` can run
 (``prepare``; the others take the reference path), the compiled model of each
 (body, terrain, settings) with a bounded LRU between maps (``ModelCache``,
-``models``), which models may share one ``Batch`` (``layout``), and handing freed
+``models_for``), which models may share one ``Batch`` (``layout``), and handing freed
 heap memory back after a map (``trim_heap``).
 """
 

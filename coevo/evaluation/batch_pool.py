@@ -91,7 +91,7 @@ class BatchPool:
         self.start(k)
         try:
             results, error = _Map(self, jobs, k).run()
-        except BaseException:  # Ctrl-C, a worker that died twice: replies may be on their way
+        except BaseException:  # Ctrl-C, a worker that died RETRIES + 1 times: replies may be on their way
             self._discard()
             raise
         if error is not None:
