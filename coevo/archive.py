@@ -30,6 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from coevo.errors import ArgumentError
+
 FORMAT = "coevo-archive/1"
 ARCHIVE_JSON = "archive.json"
 ARCHIVE_NPZ = "archive.npz"
@@ -92,9 +94,9 @@ class Archive:
         try:
             k = int(which)
         except (TypeError, ValueError):
-            raise ValueError(f"--entry must be last, best or an index 0..{len(self.entries) - 1} (got {which!r})") from None
+            raise ArgumentError("entry", f"must be last, best or an index 0..{len(self.entries) - 1} (got {which!r})") from None
         if not -len(self.entries) <= k < len(self.entries):
-            raise ValueError(f"--entry must be last, best or an index 0..{len(self.entries) - 1} (got {k})")
+            raise ArgumentError("entry", f"must be last, best or an index 0..{len(self.entries) - 1} (got {k})")
         return self.entries[k]
 
     # ------------------------------------------------------------------ (de)serialise
@@ -186,7 +188,7 @@ def resolve_archive_path(path: Path) -> Path:
     elif path.suffix == ".npz":
         path = path.with_suffix(".json")
     if not path.is_file():
-        raise ValueError(f"--archive {path}: no archive there (expected a run directory or its archive.json)")
+        raise ArgumentError("archive", f"{path}: no archive there (expected a run directory or its archive.json)")
     return path
 
 
@@ -202,18 +204,18 @@ def load_archive(path: Path) -> tuple[Archive, list[str], Path]:
     try:
         doc = json.loads(jpath.read_text())
     except (ValueError, UnicodeDecodeError) as exc:
-        raise ValueError(f"--archive {jpath}: not valid JSON ({type(exc).__name__})") from None
+        raise ArgumentError("archive", f"{jpath}: not valid JSON ({type(exc).__name__})") from None
     npath = jpath.with_suffix(".npz")
     if not npath.is_file():
-        raise ValueError(f"--archive {jpath}: its arrays file {npath.name} is missing")
+        raise ArgumentError("archive", f"{jpath}: its arrays file {npath.name} is missing")
     try:
         with np.load(npath, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:  # cut, random bytes, or a pickle
-        raise ValueError(f"--archive {npath}: the file is cut or corrupt ({type(exc).__name__}); it is never unpickled") from None
+        raise ArgumentError("archive", f"{npath}: the file is cut or corrupt ({type(exc).__name__}); it is never unpickled") from None
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
-        raise ValueError(f"--archive {jpath}: not a coevo archive (expected a {FORMAT!r} document)")
+        raise ArgumentError("archive", f"{jpath}: not a coevo archive (expected a {FORMAT!r} document)")
     try:
         return Archive.from_parts(doc, arrays), list(doc["param_names"]), jpath.parent
     except (KeyError, TypeError, ValueError, AttributeError) as exc:
-        raise ValueError(f"--archive {jpath}: inconsistent with {npath.name} ({type(exc).__name__}: {exc})") from None
+        raise ArgumentError("archive", f"{jpath}: inconsistent with {npath.name} ({type(exc).__name__}: {exc})") from None

@@ -20,6 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from coevo.ant_settings import AntSettings
 from coevo.constraints import CONSTRAINTS
 from coevo.encoders import ENCODERS
+from coevo.errors import ArgumentError
 from coevo.morphology import MorphologyBounds
 from coevo.normalisation import ObsNormConfig
 from coevo.schedules import SCHEDULES
@@ -212,6 +213,10 @@ class ConfigError(ValueError):
     """A bad config value; ``str()`` is one line naming the field and what is allowed."""
 
 
+class ConfigArgumentError(ConfigError, ArgumentError):
+    """A bad config file or override, named as the argument it came in (``config``, ``set``)."""
+
+
 def format_validation_error(err: ValidationError) -> str:
     """One line per problem, the first one first: ``field.path: message (got value)``."""
     lines = []
@@ -294,11 +299,11 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
     """Apply ``a.b=value`` overrides to a nested dict (in place, and returned)."""
     for item in overrides:
         if "=" not in item:
-            raise ConfigError(f"--set {item!r}: expected key=value, e.g. budget.generations=10")
+            raise ConfigArgumentError("set", f"{item!r}: expected key=value, e.g. budget.generations=10")
         key, _, value = item.partition("=")
         parts = _key_path(key)
         if not parts:
-            raise ConfigError(f"--set {item!r}: empty key")
+            raise ConfigArgumentError("set", f"{item!r}: empty key")
         node = data
         for p in parts[:-1]:
             child = node.get(p)
@@ -314,13 +319,13 @@ def read_config_file(path: Path) -> dict[str, Any]:
     """A TOML (``.toml``) or YAML (``.yaml``/``.yml``) file as a dict."""
     path = Path(path)
     if path.is_dir():
-        raise ConfigError(f"--config {path}: a directory, not a config file")
+        raise ConfigArgumentError("config", f"{path}: a directory, not a config file")
     if not path.is_file():
-        raise ConfigError(f"--config {path}: no such file")
+        raise ConfigArgumentError("config", f"{path}: no such file")
     try:
         text = path.read_bytes().decode("utf-8-sig")  # a UTF-8 byte-order mark is dropped
     except UnicodeDecodeError:
-        raise ConfigError(f"--config {path}: not UTF-8 text (a binary or UTF-16 file?)") from None
+        raise ConfigArgumentError("config", f"{path}: not UTF-8 text (a binary or UTF-16 file?)") from None
     try:
         if path.suffix == ".toml":
             import tomllib
@@ -331,14 +336,14 @@ def read_config_file(path: Path) -> dict[str, Any]:
 
             data = yaml.safe_load(text) or {}
         else:
-            raise ConfigError(f"--config {path}: expected a .toml, .yaml or .yml file")
+            raise ConfigArgumentError("config", f"{path}: expected a .toml, .yaml or .yml file")
     except ConfigError:
         raise
     except Exception as exc:  # parser errors: one line
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ConfigError(f"--config {path}: cannot parse: {first}") from None
+        raise ConfigArgumentError("config", f"{path}: cannot parse: {first}") from None
     if not isinstance(data, dict):
-        raise ConfigError(f"--config {path}: the top level must be a table of keys")
+        raise ConfigArgumentError("config", f"{path}: the top level must be a table of keys")
     return data
 
 

@@ -275,7 +275,8 @@ def test_list_strategies_lists_every_registered_name():
     assert "xnes" in table and "incremental" in table
 
 
-EXAMPLES = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))
+EXAMPLES = sorted(p for p in (Path(__file__).parent.parent / "examples").glob("*.toml") if ".sweep" not in p.suffixes)
+SWEEPS = sorted((Path(__file__).parent.parent / "examples").glob("*.sweep.toml"))
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
@@ -284,6 +285,15 @@ def test_examples_load_and_validate(path: Path):
 
     cfg = load_config(path)
     assert cfg.budget.generations is not None
+
+
+@pytest.mark.parametrize("path", SWEEPS, ids=[p.stem for p in SWEEPS])
+def test_example_sweeps_plan(path: Path):
+    from coevo.sweep import load_sweep, plan
+
+    spec, base = load_sweep(path)
+    points = plan(spec, base)  # every arm's config validated
+    assert len(points) == len(spec.arms) * len(spec.seeds)
 
 
 def test_study_example_is_the_study():

@@ -10,6 +10,7 @@ from typing import Iterator
 
 import typer
 
+from coevo.errors import ArgumentError
 from coevo.evaluation.backends import BackendUnavailable
 
 EXIT_BAD_INPUT = 2
@@ -27,6 +28,8 @@ def user_errors() -> Iterator[None]:
     backend's missing dependency (``BackendUnavailable``) into one line."""
     try:
         yield
+    except ArgumentError as exc:  # the library names the argument; here it is a flag
+        raise fail(exc.as_flag()) from None
     except (ValueError, FileNotFoundError, FileExistsError, NotADirectoryError, KeyError, BackendUnavailable) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         raise fail(str(msg)) from None

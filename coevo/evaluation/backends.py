@@ -19,6 +19,7 @@ from __future__ import annotations
 import functools
 import importlib.util
 
+from coevo.errors import ArgumentError
 from coevo.evaluation.contract import Evaluator, worker_count
 from coevo.registry import Registry
 
@@ -120,7 +121,7 @@ def make_evaluator(backend: str, workers: int = 0, address: str | None = None) -
     """
     factory = BACKENDS.get(backend)
     if workers < 0:
-        raise ValueError(f"--workers must be >= 0 (got {workers})")
+        raise ArgumentError("workers", f"must be >= 0 (got {workers})")
     if address is not None and backend != "ray":
-        raise ValueError(f"--address is for --backend ray (got --backend {backend})")
+        raise ArgumentError("address", f"is for the ray backend (got backend {backend})")
     return factory(workers, address)

@@ -37,6 +37,8 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from coevo.errors import ArgumentError
+
 from coevo.evaluation.cache import (  # noqa: F401  (re-exported for the report)
     cache_key,
     entry_digest,
@@ -129,12 +131,12 @@ def build_report(
     out = Path(out_dir) if out_dir is not None else run_dir / "report"
     cfg = load_run_config(run_dir)
     if episodes < 1:
-        raise ValueError(f"--episodes must be >= 1 (got {episodes})")
+        raise ArgumentError("episodes", f"must be >= 1 (got {episodes})")
     if max_envs is not None and max_envs < 0:
-        raise ValueError(f"--max-envs must be >= 0 (got {max_envs})")
+        raise ArgumentError("max_envs", f"must be >= 0 (got {max_envs})")
     for s in evaluate_suites:
         if s not in SUITE_NAMES:
-            raise ValueError(f"--evaluate-suite {s!r}: unknown; known: {', '.join(SUITE_NAMES)}")
+            raise ArgumentError("evaluate_suite", f"{s!r}: unknown; known: {', '.join(SUITE_NAMES)}")
     lower, upper = cfg.morphology.lower, cfg.morphology.upper
     from coevo.rundir import read_metrics
 

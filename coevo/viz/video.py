@@ -18,6 +18,8 @@ from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
 
+from coevo.errors import ArgumentError
+
 FORMATS = (".mp4", ".gif")
 
 
@@ -90,11 +92,11 @@ def check_video_path(path: str | Path, width: int, height: int) -> Path:
     """The output path, if its format and size can be written (ValueError otherwise)."""
     path = Path(path)
     if path.suffix.lower() not in FORMATS:
-        raise ValueError(f"--out {path}: the file must end in {' or '.join(FORMATS)}")
+        raise ArgumentError("out", f"{path}: the file must end in {' or '.join(FORMATS)}")
     if not (16 <= width <= MAX_SIZE and 16 <= height <= MAX_SIZE):
-        raise ValueError(f"--width/--height must be 16..{MAX_SIZE} pixels (got {width}x{height})")
+        raise ArgumentError("width", f"and height must be 16..{MAX_SIZE} pixels (got {width}x{height})")
     if path.suffix.lower() == ".mp4" and (width % 2 or height % 2):
-        raise ValueError(f"--width and --height must be even for .mp4 (H.264) (got {width}x{height})")
+        raise ArgumentError("width", f"and height must be even for .mp4 (H.264) (got {width}x{height})")
     return path
 
 
@@ -130,7 +132,7 @@ def write_video(frames: Iterable[np.ndarray], path: str | Path, fps: float) -> i
             finally:
                 writer.close()
         if n == 0:
-            raise ValueError(f"--out {path}: the episode has no frame to write")
+            raise ArgumentError("out", f"{path}: the episode has no frame to write")
         os.replace(tmp, path)
     finally:
         if tmp.exists():
