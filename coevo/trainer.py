@@ -35,6 +35,7 @@ from typing import Any, Callable
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from coevo import budget
 from coevo.archive import Archive, ArchiveEntry, Partition, atomic_write_bytes, save_archive
 from coevo.checkpoint import check_resumable, read_checkpoint, records_before, resumable_override, write_checkpoint
 from coevo.config import RunConfig, dump_config
@@ -303,31 +304,11 @@ class Trainer:
     # ------------------------------------------------------------------ budgets
 
     def budget_reason(self) -> str | None:
-        b, st = self.config.budget, self.state
-        if st.finished:
-            return st.stop_reason
-        if b.generations is not None and st.generation >= b.generations:
-            return "generations"
-        if b.evaluations is not None and st.evaluations >= b.evaluations:
-            return "evaluations"
-        if b.env_steps is not None and st.env_steps >= b.env_steps:
-            return "env_steps"
-        if b.wall_time_s is not None and st.wall_s >= b.wall_time_s:
-            return "wall_time"
-        return None
+        """The reason the run ends now (a recorded finish, or a budget limit reached), or None."""
+        return self.state.stop_reason if self.state.finished else budget.exhausted(self.config.budget, self.state)
 
     def fraction_done(self) -> float:
-        b, st = self.config.budget, self.state
-        parts = []
-        if b.generations:
-            parts.append(st.generation / b.generations)
-        if b.evaluations:
-            parts.append(st.evaluations / b.evaluations)
-        if b.env_steps:
-            parts.append(st.env_steps / b.env_steps)
-        if b.wall_time_s:
-            parts.append(st.wall_s / b.wall_time_s)
-        return min(1.0, max(parts)) if parts else 0.0
+        return budget.fraction_done(self.config.budget, self.state)
 
     # ------------------------------------------------------------------ the loop
 

@@ -29,7 +29,6 @@ blank cell.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -273,11 +272,11 @@ def _made_with(run_dir: Path) -> str:
 
 
 def _stop_reason(run_dir: Path) -> str:
+    from coevo.checkpoint import read_checkpoint
     from coevo.rundir import CHECKPOINT_FILE
 
     try:
-        with np.load(run_dir / CHECKPOINT_FILE, allow_pickle=False) as z:
-            st = json.loads(str(z["state_json"]))["trainer"]
+        st = read_checkpoint(run_dir / CHECKPOINT_FILE).trainer
     except Exception:  # no checkpoint, or one from another version: not worth failing over
         return "unknown"
     if not st.get("finished"):
