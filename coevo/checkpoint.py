@@ -80,17 +80,9 @@ def check_resumable(saved: dict[str, Any], now: dict[str, Any], config_file: str
     """A resume continues the run the checkpoint was made with: any change outside
     ``budget`` is refused, and so is a budget below the checkpoint's (ConfigError
     naming the field; ``config_file`` is where ``now`` was read from)."""
-    from coevo.config import ConfigError
+    from coevo.config import ConfigError, flat_keys
 
-    def flat(d: Any, prefix: str = "") -> dict[str, Any]:
-        if isinstance(d, dict):
-            out: dict[str, Any] = {}
-            for k, v in d.items():
-                out.update(flat(v, f"{prefix}{k}."))
-            return out
-        return {prefix[:-1]: d}
-
-    a, b = flat(saved), flat(now)
+    a, b = flat_keys(saved), flat_keys(now)
     for key in sorted(set(a) | set(b)):
         if key.startswith(RESUMABLE):
             old, new = a.get(key), b.get(key)

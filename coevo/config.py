@@ -290,6 +290,17 @@ def parse_value(text: str) -> Any:
         return t
 
 
+def flat_keys(doc: Any, prefix: str = "") -> dict[str, Any]:
+    """A nested config document (``model_dump``) as ``{"section.key": value}``, the
+    dotted keys ``--set`` takes."""
+    if isinstance(doc, dict):
+        out: dict[str, Any] = {}
+        for k, v in doc.items():
+            out.update(flat_keys(v, f"{prefix}{k}."))
+        return out
+    return {prefix[:-1]: doc}
+
+
 def _key_path(key: str) -> list[str]:
     """``"a.b"`` of ``--set a.b=value`` as ``["a", "b"]`` (empty parts ignored)."""
     return [p for p in key.strip().split(".") if p]

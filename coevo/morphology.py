@@ -124,9 +124,13 @@ class MorphologyBounds(BaseModel):
 DEFAULT_BOUNDS = MorphologyBounds()
 
 
-def check_smallest_body_builds(bounds: MorphologyBounds) -> None:
+def check_smallest_body_builds(bounds: MorphologyBounds, encoder: str) -> None:
     """Refuse bounds whose smallest body MuJoCo cannot build: its neighbourhood
-    would never be simulated and the archive would stay empty (ValueError)."""
+    would never be simulated and the archive would stay empty (ValueError). With
+    the ``fixed`` encoder (``encoder``: the run's ``encoder.kind``) the body ignores
+    the bounds: nothing to check."""
+    if encoder == "fixed":
+        return
     from coevo.ant_model import build
     from coevo.terrains import make_terrain
 

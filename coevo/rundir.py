@@ -38,8 +38,10 @@ METRICS_FILE = "metrics.jsonl"
 CHECKPOINT_FILE = "checkpoint.npz"
 LOCK_FILE = ".lock"
 PROVENANCE_FILE = "provenance.json"
+TENSORBOARD_DIR, MLFLOW_STORE_DIR, MLFLOW_RUN_ID_FILE = "tensorboard", "mlruns", "mlflow-run-id"
+"""What the trackers (``coevo.tracking``) write into a run directory by default."""
 RUN_FILES = {CONFIG_FILE, METRICS_FILE, ARCHIVE_JSON, ARCHIVE_NPZ, CHECKPOINT_FILE, PROVENANCE_FILE, LOCK_FILE,
-             "tensorboard", "mlruns", "mlflow-run-id",  # the trackers' (coevo.tracking)
+             TENSORBOARD_DIR, MLFLOW_STORE_DIR, MLFLOW_RUN_ID_FILE,
              "MUJOCO_LOG.TXT"}  # MuJoCo's log: earlier versions of coevo let it write one there
 """What ``coevo train`` writes into a run directory before its first checkpoint."""
 

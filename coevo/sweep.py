@@ -24,12 +24,9 @@ compare <out>`` groups its runs by arm.
 
 from __future__ import annotations
 
-import ctypes
-import functools
 import json
 import os
 import re
-import signal
 import subprocess
 import sys
 import time
@@ -39,6 +36,7 @@ from typing import Any, Callable
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
+from coevo.evaluation.pool import dies_with
 from coevo.rundir import CHECKPOINT_FILE
 
 SWEEP_FILE = "sweep.json"
@@ -123,8 +121,7 @@ def plan(spec: SweepSpec, base: Path | None) -> list[Point]:
         overrides = (*spec.set, *a.set)
         try:
             cfg = load_config(base, list(overrides))
-            if cfg.encoder.kind != "fixed":
-                check_smallest_body_builds(cfg.morphology)
+            check_smallest_body_builds(cfg.morphology, cfg.encoder.kind)
         except ValueError as exc:
             raise ValueError(f"arm {arm}: {exc}") from None
         points += [Point(arm, s, f"{arm}-s{s}", overrides) for s in spec.seeds]
@@ -172,38 +169,14 @@ def read_plan(out: Path) -> dict[str, Any] | None:
     return doc if doc.get("format") == SWEEP_FORMAT else None
 
 
-@functools.lru_cache(maxsize=1)
-def _prctl():
-    """libc's ``prctl``, looked up in the parent (nothing is loaded between fork and exec)."""
-    try:
-        return ctypes.CDLL(None, use_errno=True).prctl
-    except (OSError, AttributeError):  # pragma: no cover - not Linux
-        return None
-
-
-def _dies_with(parent: int) -> Callable[[], None]:
-    """A ``preexec_fn``: the run's process is killed (SIGKILL) when the thread of
-    ``parent`` that started it ends, so no run outlives the sweep (its own workers
-    die with it); if the sweep is already gone, it ends at once."""
-    prctl = _prctl()
-
-    def preexec() -> None:
-        if prctl is not None:
-            prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
-        if os.getppid() != parent:
-            os._exit(1)
-
-    return preexec
-
-
 def error_file(out: Path, name: str) -> Path:
     """Where a failed run's error output goes: beside its run directory, not in it."""
     return Path(out) / f"{name}.error.txt"
 
 
 def _launch(cmd: list[str], err: Path) -> subprocess.Popen:
-    with open(err, "w") as f:  # a file, not a pipe: a long error cannot block the run
-        return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=f, preexec_fn=_dies_with(os.getpid()))
+    with open(err, "w") as f:  # a file, not a pipe: a long error cannot block the run; killed with this process
+        return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=f, preexec_fn=dies_with(os.getpid()))
 
 
 def _settle(err: Path, code: int) -> None:

@@ -95,10 +95,9 @@ def train(
                 if (run_dir / CHECKPOINT_FILE).exists():
                     raise FileExistsError(f"--out {run_dir}: a run is already there; use --resume {run_dir}")
                 check_new_run_dir(run_dir, "--out")
-                if cfg.encoder.kind != "fixed":  # the fixed encoder's body ignores the bounds
-                    from coevo.morphology import check_smallest_body_builds
+                from coevo.morphology import check_smallest_body_builds
 
-                    check_smallest_body_builds(cfg.morphology)
+                check_smallest_body_builds(cfg.morphology, cfg.encoder.kind)
                 writable_dir(run_dir, f"--out {run_dir}")
                 lock = RunLock(run_dir).acquire()
                 trainer = Trainer(cfg, run_dir, evaluator=evaluator)

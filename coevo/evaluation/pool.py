@@ -7,13 +7,15 @@ results whatever the number of workers.
 
 from __future__ import annotations
 
+import ctypes
+import functools
 import multiprocessing as mp
 import os
 import signal
 import threading
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from coevo.evaluation.contract import RETRIES, EpisodeResult, Job, invalid_model_result
 
@@ -38,17 +40,32 @@ def die_with_parent(parent_pid: int | None) -> None:
     however it ends (Linux ``prctl(PR_SET_PDEATHSIG)``), and end now if it has already
     gone (it may die before this runs). ``None``: the worker was started from a thread
     other than the main one, whose end would fire the signal too early: nothing is set."""
-    if parent_pid is None:
-        return
-    try:
-        import ctypes
+    if parent_pid is not None:
+        dies_with(parent_pid)()
 
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+
+def dies_with(parent_pid: int) -> Callable[[], None]:
+    """``die_with_parent(parent_pid)`` as a function to call in the child, with libc's
+    ``prctl`` looked up now, in the parent: safe as a ``subprocess`` ``preexec_fn``
+    (nothing is loaded between fork and exec)."""
+    prctl = _prctl()
+
+    def die() -> None:
+        if prctl is None:  # pragma: no cover - not Linux
+            return
+        prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+        if os.getppid() != parent_pid:
+            os._exit(1)
+
+    return die
+
+
+@functools.lru_cache(maxsize=1)
+def _prctl():
+    try:
+        return ctypes.CDLL(None, use_errno=True).prctl
     except (OSError, AttributeError):  # pragma: no cover - not Linux
-        return
-    if os.getppid() != parent_pid:
-        os._exit(1)
+        return None
 
 
 def parent_token() -> int | None:

@@ -14,21 +14,14 @@ import os
 from pathlib import Path
 from typing import Any
 
+from coevo.archive import ARCHIVE_JSON, ARCHIVE_NPZ
+from coevo.rundir import CONFIG_FILE, METRICS_FILE, MLFLOW_RUN_ID_FILE as RUN_ID_FILE, MLFLOW_STORE_DIR as STORE_DIR
+from coevo.rundir import PROVENANCE_FILE
 from coevo.tracking.base import Tracker, TrackerUnavailable, scalars
 
-STORE_DIR = "mlruns"
-RUN_ID_FILE = "mlflow-run-id"
 EXPERIMENT = "coevo"
-ARTIFACTS = ("config.yaml", "metrics.jsonl", "archive.json", "archive.npz", "provenance.json", "report")
-
-
-def _flat(d: Any, prefix: str = "") -> dict[str, str]:
-    if isinstance(d, dict):
-        out: dict[str, str] = {}
-        for k, v in d.items():
-            out.update(_flat(v, f"{prefix}{k}."))
-        return out
-    return {prefix[:-1]: str(d)[:6000]}
+ARTIFACTS = (CONFIG_FILE, METRICS_FILE, ARCHIVE_JSON, ARCHIVE_NPZ, PROVENANCE_FILE, "report")
+"""The run's files logged at the end (``report``: ``coevo report``'s default directory)."""
 
 
 class MLflowTracker(Tracker):
@@ -43,6 +36,8 @@ class MLflowTracker(Tracker):
         self.check()
         from mlflow.entities import Param
         from mlflow.tracking import MlflowClient
+
+        from coevo.config import flat_keys
 
         self.run_dir = Path(run_dir)
         if uri is None:
@@ -60,7 +55,7 @@ class MLflowTracker(Tracker):
             run = self.client.create_run(exp_id, run_name=self.run_dir.name, tags={"coevo.run_dir": str(self.run_dir)})
             self.run_id = run.info.run_id
             id_file.write_text(self.run_id + "\n")
-            params = [Param(k, v) for k, v in sorted(_flat(config).items())]
+            params = [Param(k, str(v)[:6000]) for k, v in sorted(flat_keys(config).items())]  # MLflow's longest value
             for i in range(0, len(params), 100):  # MLflow takes at most 100 params a batch
                 self.client.log_batch(self.run_id, params=params[i:i + 100])
 
