@@ -20,12 +20,14 @@ def report(
     episodes: int = typer.Option(1, "--episodes", "-n", help="Episodes per evaluated environment (coevo evaluate's seeds)."),
     workers: int = typer.Option(0, "--workers", "-w", help="Worker processes of the batched evaluator (0: one per core). Results do not depend on it."),
     body: bool = typer.Option(True, "--body/--no-body", help="Render the generalist's body (offscreen OpenGL)."),
+    grid: bool = typer.Option(True, "--grid/--no-grid", help="Render grid.png: the generalist's last state on 9 test terrains, with the distances walked."),
+    video: bool = typer.Option(False, "--video", help="Render those 9 episodes as grid.mp4 too (minutes on a CPU), linked from the page."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress display."),
 ) -> None:
-    """Fitness, body and per-environment score figures and report.md for a run."""
+    """Fitness, body and per-environment score figures, report.md and a self-contained report.html for a run."""
     if workers < 0:
         raise fail(f"--workers must be >= 0 (got {workers})")
-    if body:
+    if body or grid or video:
         from coevo.viz import gl
 
         try:
@@ -40,12 +42,13 @@ def report(
             writable_dir(out, f"--out {out}")
 
         kwargs = dict(out_dir=out, entry=entry, evaluate=evaluate, evaluate_suites=tuple(evaluate_suite), workers=workers,
-                      episodes=episodes, max_envs=max_envs, body=body)
+                      episodes=episodes, max_envs=max_envs, body=body, grid=grid, video=video)
         rep = _with_progress(build_report, run_dir, kwargs, quiet)
     for n in rep.notes:
         typer.echo(f"note: {n}", err=True)
     made = ", ".join(p.name for p in rep.figures.values())
-    typer.echo(f"wrote {rep.page} ({made}; {rep.evaluated} environment(s) evaluated)")
+    also = ", ".join(p.name for p in (rep.html, rep.video) if p is not None)
+    typer.echo(f"wrote {rep.page} and {also} ({made}; {rep.evaluated} environment(s) evaluated)")
 
 
 def _with_progress(build_report, run_dir, kwargs, quiet):

@@ -10,10 +10,14 @@
 - ``scores.png``: the generalist's score per environment as heatmaps over the
   terrain parameters, train and test suites side by side, flat alongside
   (``plots.scores_figure``);
+- ``distances.png``: the same heatmaps of the forward distance walked;
 - ``body.png``: the generalist's body, two views (``scene.body_picture``);
+- ``grid.png``: its last state on nine test-suite terrains, labelled with the
+  distance walked (``grid.still``); ``grid.mp4`` (``video``): those episodes;
 - ``evaluation.json``: the cached evaluation results (below);
-- ``report.md``: the page, embedding the figures, with the run's settings, the
-  generalist's body and its score per environment.
+- ``report.md``: the page (``report_page``), embedding the figures, with the run's
+  settings, the generalist's body and its score per environment;
+- ``report.html``: the same page, self-contained (``report_html``).
 
 **Where scores come from.** An environment of the run's validation set V (the
 train suite by default) is scored by the archive entry's own per-environment
@@ -29,7 +33,6 @@ blank cell.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -47,13 +50,9 @@ from coevo.evaluation.cache import (  # noqa: F401  (re-exported for the report)
     save_cache,
     suite_terrains,
 )
-from coevo.evaluation.suite import WALKS_M
-
-CACHE_FILE = "evaluation.json"
-REPORT_FILE = "report.md"
-FIGURES = {"fitness": "fitness.png", "morphology": "morphology.png", "scores": "scores.png",
-           "distances": "distances.png", "body": "body.png"}
-SUITE_NAMES = ("train", "test")
+from coevo.viz.report_files import (  # noqa: F401  (CACHE_FILE, REPORT_FILE: re-exported)
+    CACHE_FILE, FIGURES, GRID, GRID_SUITE, GRID_VIDEO, HTML_FILE, REPORT_FILE, SUITE_NAMES,
+)
 
 Progress = Callable[[str, int, int], None]
 """``progress(step, done, total)``: called as the report advances."""
@@ -87,6 +86,8 @@ class Report:
     sources: dict[str, str] = field(default_factory=dict)  # terrain -> "validation" | "evaluated"
     notes: list[str] = field(default_factory=list)
     evaluated: int = 0
+    html: Path | None = None
+    video: Path | None = None
 
 
 def build_report(
@@ -100,6 +101,8 @@ def build_report(
     episodes: int = 1,
     max_envs: int | None = None,
     body: bool = True,
+    grid: bool = True,
+    video: bool = False,
     progress: Progress | None = None,
 ) -> Report:
     """Write the figures and ``report.md`` of the run in ``run_dir`` to ``out_dir``
@@ -118,6 +121,10 @@ def build_report(
             those missing (the others stay blank, or cached).
         body: render the body picture (needs offscreen OpenGL; a failure becomes a
             note, not an error).
+        grid: render ``grid.png``, the entry's last state on 9 test-suite terrains
+            (``coevo.viz.grid.still``; OpenGL as for ``body``).
+        video: render ``grid.mp4`` too, the same episodes as a tiled video (slow:
+            every frame of 9 episodes).
         progress: ``progress(step, done, total)`` callback.
     """
     from coevo.archive import load_archive
@@ -144,7 +151,7 @@ def build_report(
     chosen = arch.select(entry) if arch.entries else None
     out.mkdir(parents=True, exist_ok=True)
     rep = Report(out, out / REPORT_FILE)
-    steps = ["fitness", "morphology", "scores", "body", "page"]
+    steps = ["fitness", "morphology", "scores", "body", "grid", "page"]
 
     def step(name: str) -> None:
         if progress is not None:
@@ -225,160 +232,57 @@ def build_report(
 
     step("body")
     if chosen is not None and body:
-        from coevo.viz import gl
-
-        try:
-            gl.setup()
-            import imageio.v3 as iio
-
-            from coevo.viz.scene import body_picture
-
-            iio.imwrite(out / FIGURES["body"], body_picture(chosen.morphology, width=480, height=360))
-            rep.figures["body"] = out / FIGURES["body"]
-        except gl.NoOffscreenGL as exc:
-            rep.notes.append(f"no body picture: {exc}")
+        _picture(rep, "body", lambda: _body(chosen))
+    step("grid")
+    if chosen is not None and (grid or video):
+        _pictures_of_grid(rep, chosen, cfg, grid, video)
 
     step("page")
     train_terrains = terrain_list(cfg.training.suite, cfg.training.terrains)
-    rep.page.write_text(_markdown(run_dir, cfg, records, arch, names, chosen, rep, train_terrains, suites, episodes,
-                                  (lower, upper)))
+    from coevo.viz.report_html import write_html
+    from coevo.viz.report_page import markdown
+
+    text = markdown(run_dir, cfg, records, arch, names, chosen, rep, train_terrains, suites, episodes, (lower, upper))
+    rep.page.write_text(text)
+    rep.html = write_html(text, out, out / HTML_FILE, title=f"Run report: {run_dir.name}")
     if progress is not None:
         progress("report", len(steps), len(steps))
     return rep
 
 
-# --------------------------------------------------------------------------- the page
-
-
-
-
-def _num(v: Any, fmt: str = ".2f") -> str:
-    if v is None:
-        return "–"
-    v = float(v)
-    if not math.isfinite(v):
-        return "−∞" if v < 0 else ("∞" if v > 0 else "NaN")
-    return format(v, fmt)
-
-
-def _made_with(run_dir: Path) -> str:
-    """The package versions of the run's first ``provenance.json`` record."""
-    from coevo.rundir import read_provenance
-
-    made = read_provenance(run_dir)
-    if not made:
-        return "not recorded (no provenance.json)"
-    return ", ".join(f"{k} {v}" for k, v in made[0].get("versions", {}).items() if v)
-
-
-def _stop_reason(run_dir: Path) -> str:
-    from coevo.checkpoint import read_checkpoint
-    from coevo.rundir import CHECKPOINT_FILE
+def _picture(rep: Report, name: str, draw: Callable[[], Any]) -> None:
+    """Write the picture ``draw()`` returns as figure ``name``; no OpenGL becomes a note."""
+    from coevo.viz import gl
 
     try:
-        st = read_checkpoint(run_dir / CHECKPOINT_FILE).trainer
-    except Exception:  # no checkpoint, or one from another version: not worth failing over
-        return "unknown"
-    if not st.get("finished"):
-        return "in progress (or stopped before its budget)"
-    return f"finished ({st['stop_reason']})" if st.get("stop_reason") else "finished"
+        gl.setup()
+        import imageio.v3 as iio
+
+        iio.imwrite(rep.out_dir / FIGURES[name], draw())
+        rep.figures[name] = rep.out_dir / FIGURES[name]
+    except gl.NoOffscreenGL as exc:
+        rep.notes.append(f"no {name} picture: {exc}")
 
 
-def _mean(values: Sequence[float]) -> tuple[float, int]:
-    v = np.array([x for x in values if math.isfinite(x)])
-    return (float(v.mean()) if v.size else float("nan")), int(v.size)
+def _body(chosen: Any) -> Any:
+    from coevo.viz.scene import body_picture
+
+    return body_picture(chosen.morphology, width=480, height=360)
 
 
-def _markdown(run_dir, cfg, records, arch, names, chosen, rep: Report, train_terrains, suites, episodes, bounds) -> str:
-    from coevo.morphology import DEFAULT_MORPHOLOGY
+def _pictures_of_grid(rep: Report, chosen: Any, cfg: Any, still: bool, video: bool) -> None:
+    """``grid.png`` and (``video``) ``grid.mp4``: the entry on ``GRID`` terrains of ``GRID_SUITE``."""
+    from coevo.terrains import make_terrain
+    from coevo.viz import gl, grid
 
-    from coevo.viz.style import KIND_STYLE, MARKER_SYMBOLS
-
-    lines: list[str] = [f"# Run report: `{run_dir.name}`", ""]
-
-    def total(k: str, running: str) -> int:  # the running total if recorded, else the sum
-        if records and records[-1].get(running) is not None:
-            return int(records[-1][running])
-        return sum(int(r.get(k, 0)) for r in records)
-
-    wall = sum(float(r.get("wall_s", 0.0)) for r in records)
-    opt = cfg.optimizer
-    lines += [
-        "| | |", "|---|---|",
-        f"| run directory | `{run_dir}` |",
-        f"| status | {_stop_reason(run_dir)} |",
-        f"| made with | {_made_with(run_dir)} |",
-        f"| generations | {len(records)} (phases: {len({r.get('phase', 0) for r in records}) if records else 0}, "
-        f"partitions: {len(arch.partitions)}) |",
-        f"| episodes / control steps | {total('evaluations', 'total_evaluations')} / {total('env_steps', 'total_env_steps')} |",
-        f"| wall time | {wall:.0f} s |",
-        f"| seed | {cfg.seed} |",
-        f"| optimizer | {opt.kind}" + (f", popsize {getattr(opt, 'popsize')}" if getattr(opt, "popsize", None) else "") + " |",
-        f"| encoder / constraints | {cfg.encoder.kind} / {cfg.constraints.kind} |",
-        f"| training environments | {len(train_terrains)} ({cfg.training.schedule} schedule) |",
-        f"| episode | {cfg.env.episode_steps} control steps |",
-        "",
-    ]
-    lines += ["## Fitness", "",
-              f"![fitness per generation]({FIGURES['fitness']})", "",
-              "Top: the population's best (markers by the training environment's type: "
-              + ", ".join(f"{k} {MARKER_SYMBOLS.get(m, m)}" for k, (_, m) in KIND_STYLE.items())
-              + "), mean and median fitness (return − penalty) per generation. Bottom: the generalist score g "
-              "(mean over the validation set) where validated; stars: archive additions.", ""]
-    lines += ["## Body over the generations", "",
-              f"![leg parameters of the archive entries]({FIGURES['morphology']})", "",
-              "The 16 leg parameters of each archive entry, held until the next one (dashed: the bounds; "
-              "dotted: Gymnasium's Ant).", ""]
-    if chosen is None:
-        lines += ["## Generalist", "", "The archive is empty: no individual was validated yet.", ""]
-    else:
-        lines += ["## Generalist", "",
-                  f"Archive entry {chosen.index} of {len(arch.entries)}: generation {chosen.generation}, phase "
-                  f"{chosen.phase}, generalist score g = {_num(chosen.score)} over {len(chosen.scores)} validation "
-                  f"environment(s), penalty {_num(chosen.penalty, '.3g')}.", ""]
-        for s in SUITE_NAMES:
-            m, n = _mean(list(rep.scores.get(s, {}).values()))
-            label = "interpolation" if s == "train" else "extrapolation"
-            lines.append(f"- {label} ({s} suite): mean score {_num(m)} over {n} of {len(suites[s])} environments")
-        lines.append("")
-        if "body" in rep.figures:
-            lines += [f"![the generalist's body]({FIGURES['body']})", "",
-                      "Upper legs red, lower legs blue; three quarters from the front left, and from above (+x to the right).", ""]
-        lines += ["| parameter | value (m) | Gymnasium's Ant (m) | bounds (m) |", "|---|---:|---:|---|"]
-        for k, n in enumerate(names):
-            lo, hi = float(bounds[0][k]), float(bounds[1][k])
-            v = float(chosen.morphology[k])
-            flag = "" if lo <= v <= hi else " (out of bounds)"
-            lines.append(f"| {n} | {v:.3f}{flag} | {float(DEFAULT_MORPHOLOGY[k]):.3f} | [{lo:g}, {hi:g}] |")
-        lines.append("")
-        if "scores" in rep.figures:
-            lines += ["## Score per environment", "",
-                      f"![score per environment]({FIGURES['scores']})", "",
-                      "Train-suite cells come from the archive entry's validation scores (the run's V); the others "
-                      f"from evaluation (`coevo evaluate`'s seeds, {episodes} episode(s) each, cached in "
-                      f"`{CACHE_FILE}`). Blank: no score.", ""]
-            lines += ["## Distance walked per environment", "",
-                      f"![distance walked per environment]({FIGURES['distances']})", ""]
-            for s in SUITE_NAMES:
-                d = np.array([v for v in rep.distances.get(s, {}).values() if np.isfinite(v)])
-                if d.size:
-                    lines.append(f"- {s} suite: median {np.median(d):.1f} m, mean {d.mean():.1f} m, ≥ {WALKS_M:g} m on "
-                                 f"{np.mean(d >= 10):.0%} of {d.size} environments")
-            lines += ["", "| environment | suite | score | distance (m) | from |", "|---|---|---:|---:|---|"]
-            for s in SUITE_NAMES:
-                for t in suites[s]:
-                    if t in rep.scores.get(s, {}):
-                        lines.append(f"| `{t}` | {s} | {_num(rep.scores[s][t])} | "
-                                     f"{_num(rep.distances.get(s, {}).get(t, float('nan')), '.1f')} | {rep.sources.get(t, '')} |")
-            other = [t for t in chosen.scores if all(t not in suites[s] for s in SUITE_NAMES)]
-            for t in other:
-                lines.append(f"| `{t}` | (validation only) | {_num(chosen.scores[t])} | validation |")
-            lines.append("")
-    if arch.partitions:
-        lines += ["## Partitions", "", "| phase | owner entry | environments |", "|---|---:|---|"]
-        for p in arch.partitions:
-            lines.append(f"| {p.phase} | {p.entry} | {len(p.terrains)}: " + ", ".join(f"`{t}`" for t in p.terrains) + " |")
-        lines.append("")
-    if rep.notes:
-        lines += ["## Notes", ""] + [f"- {n}" for n in rep.notes] + [""]
-    return "\n".join(lines)
+    terrains = [make_terrain(t) for t in spread(suite_terrains(GRID_SUITE), GRID[0] * GRID[1])]
+    kwargs = dict(seed=episode_seeds(cfg.seed, 1)[0], env_kwargs=cfg.env.env_kwargs(), max_steps=cfg.env.episode_steps)
+    if still:
+        _picture(rep, "grid", lambda: grid.still(chosen.morphology, chosen.weights, terrains, grid=GRID, **kwargs)[0])
+    if video:
+        try:
+            gl.setup()
+            rep.video = grid.render_grid(chosen.morphology, chosen.weights, terrains, rep.out_dir / GRID_VIDEO,
+                                         grid=GRID, fast=True, **kwargs).path
+        except gl.NoOffscreenGL as exc:
+            rep.notes.append(f"no grid video: {exc}")

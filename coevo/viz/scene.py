@@ -143,6 +143,8 @@ def render_model(
     legs coloured, a height field cropped to ``window`` (None: the whole field),
     shadows fitted to pictures of ``size = (width, height)``. ``fast``: no shadows
     and no anti-aliasing (3-5x fewer CPU cycles per frame with software OpenGL)."""
+    import mujoco
+
     from coevo import physics
 
     terrain = physics.resolve_terrain(terrain)
@@ -154,6 +156,10 @@ def render_model(
     mat = int(model.geom_matid[floor])
     if terrain.heights is not None:
         model.geom_pos[floor] = offset
+        # the compiler marks a geom at the origin "same frame as its body" and then
+        # never reads geom_pos (MuJoCo 4.1: the crop stayed at the origin, and the
+        # ground ended under a walker past the crop's half size)
+        model.geom_sameframe[floor] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
         if mat >= 0:  # a builtin checker tile holds 2 x 2 squares
             model.mat_texrepeat[mat] = (terrain.size_x / CHECKER, terrain.size_y / CHECKER)
     if mat >= 0:

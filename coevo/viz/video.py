@@ -32,12 +32,16 @@ class Recording:
         rewards: ``(T,)`` the step rewards.
         reason: why it ended (``coevo.physics.TERMINATION_REASONS`` or ``"time_limit"``).
         dt: seconds per control step.
+        distance: the forward distance the episode walked, m (the rollout's).
+        start_x: the torso's x at the reset, m (``qpos[t, 0] - start_x``: walked by step t).
     """
 
     qpos: np.ndarray
     rewards: np.ndarray
     reason: str
     dt: float
+    distance: float
+    start_x: float
 
     @property
     def steps(self) -> int:
@@ -81,7 +85,8 @@ def record(
 
     result = rollout(morphology, weights, terrain, seed=seed, env_kwargs=env_kwargs, max_steps=max_steps,
                      on_step=keep)
-    return Recording(np.array(states), np.array(rewards), result.reason, dt[0])
+    return Recording(np.array(states), np.array(rewards), result.reason, dt[0], float(result.distance),
+                     float(result.start_x))
 
 
 MAX_SIZE = 4096

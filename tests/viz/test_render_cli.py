@@ -76,3 +76,50 @@ def test_missing_backend_says_what_is_missing(tiny_run, tmp_path):
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and "libOSMesa not found" in lines[0] and "MUJOCO_GL" in lines[0]
     assert not (tmp_path / "x.mp4").exists()
+
+
+def test_grid_tiles_show_each_terrain_with_the_distance_evaluate_measures(tiny_run, tmp_path):
+    out = tmp_path / "grid.mp4"
+    p = coevo("render", "-a", str(tiny_run), "-t", "flat", "-t", TERRAIN, "-t", "hills:floor_height=2,scale=10",
+              "--grid", "2x2", "--steps", "30", "--fast", "-o", str(out), "-q")
+    frames = np.stack(list(iio.imiter(out)))
+    assert frames.shape[1:] == (480, 640, 3)  # 2 x 2 tiles of 320 x 240
+    tiles = [frames[-1, r * 240:(r + 1) * 240, c * 320:(c + 1) * 320] for r in range(2) for c in range(2)]
+    assert all(pixel_std(t) > 20 for t in tiles[:3]) and pixel_std(tiles[3]) < 1  # three episodes, one empty tile
+    assert np.abs(tiles[0].astype(int) - tiles[1].astype(int)).mean() > 5  # different ground
+    # each tile's episode is coevo evaluate's (its first seed, the same length)
+    args = [a for t in ("flat", TERRAIN, "hills:floor_height=2,scale=10") for a in ("--terrain", t)]
+    ev = json.loads(coevo("evaluate", "--archive", str(tiny_run), *args, "--steps", "30", "--json", "--workers", "1").stdout)
+    listed = {line.split(": ")[0].strip(): line for line in p.stdout.splitlines() if line.startswith("  ")}
+    for s in ev["groups"]["terrains"]["scores"]:
+        assert f": {s['distances'][0]:.1f} m in {s['steps'][0]} control steps" in listed[s["terrain"]], (s, listed)
+    assert len(frames) == max(s["steps"][0] for s in ev["groups"]["terrains"]["scores"])
+
+
+def test_a_suite_grid_spreads_over_the_suite(tiny_run, tmp_path):
+    out = tmp_path / "g.gif"
+    p = coevo("render", "-a", str(tiny_run), "--suite", "test", "--grid", "2x1", "--steps", "5", "--fast",
+              "-o", str(out), "-q")
+    frames = iio.imread(out, index=None)
+    assert frames.shape[1:3] == (240, 640)
+    names = [line.split(": ")[0].strip() for line in p.stdout.splitlines() if line.startswith("  ")]
+    from coevo.evaluation.cache import suite_terrains
+
+    test = suite_terrains("test")
+    assert names == [test[0], test[-1]]  # the suite's ends: evenly spread
+
+
+def test_bad_grid_input_is_one_line_exit_2(tiny_run, tmp_path):
+    for args, text in [
+        (["--grid", "0x3"], "--grid"),
+        (["--grid", "3by3"], "--grid"),
+        (["-t", "flat", "-t", "flat", "-t", "flat", "--grid", "2x1"], "--grid"),
+        (["--suite", "test", "-t", "flat"], "--suite"),
+        (["--suite", "nope"], "nope"),
+        (["--grid", "8x8", "--width", "100", "--height", "100"], "--width"),
+        (["--steps", "0"], "--steps"),
+    ]:
+        p = coevo("render", "-a", str(tiny_run), *args, "-o", str(tmp_path / "x.mp4"), check=False)
+        assert p.returncode == 2, (args, p.stderr)
+        assert p.stderr.strip().count("\n") == 0 and text in p.stderr, (args, p.stderr)
+    assert not list(tmp_path.iterdir())

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 
 import imageio.v3 as iio
 import pytest
 
 from vizhelpers import coevo, pixel_std
 
-FIGURES = ("fitness.png", "morphology.png", "scores.png", "distances.png", "body.png")
+FIGURES = ("fitness.png", "morphology.png", "scores.png", "distances.png", "body.png", "grid.png")
 
 
 @pytest.fixture(scope="module")
@@ -67,6 +68,7 @@ def test_no_evaluate_leaves_the_test_suite_blank(tiny_run, tmp_path):
     p = coevo("report", str(tiny_run), "--out", str(tmp_path), "--no-evaluate", "--no-body", "-q")
     assert "0 environment(s) evaluated" in p.stdout
     assert not (tmp_path / "evaluation.json").exists() and not (tmp_path / "body.png").exists()
+    assert (tmp_path / "grid.png").is_file()  # --no-grid turns it off (below)
     page = (tmp_path / "report.md").read_text()
     assert "| test |" not in page and "36 of the 36 test-suite environments have no score" in page
     assert "over 0 of 36 environments" in page
@@ -82,3 +84,59 @@ def test_bad_input_is_one_line_exit_2(tiny_run, tmp_path):
         p = coevo("report", *args, "--out", str(tmp_path / "r"), "-q", check=False)
         assert p.returncode == 2, (args, p.stderr)
         assert p.stderr.strip().count("\n") == 0 and text in p.stderr, (args, p.stderr)
+
+
+def test_report_html_embeds_every_figure(report_dir):
+    from html.parser import HTMLParser
+    import base64
+    import io
+
+    from PIL import Image
+
+    class Images(HTMLParser):
+        srcs: list = []
+
+        def handle_starttag(self, tag, attrs):
+            if tag == "img":
+                self.srcs.append(dict(attrs)["src"])
+
+    parser = Images()
+    parser.srcs = []
+    parser.feed((report_dir / "report.html").read_text())
+    assert len(parser.srcs) == len(FIGURES)
+    for src in parser.srcs:  # each a PNG inside the page: the file stands alone
+        assert src.startswith("data:image/png;base64,"), src[:40]
+        img = Image.open(io.BytesIO(base64.b64decode(src.split(",", 1)[1])))
+        assert img.width >= 300 and img.height >= 200
+    assert "coevo report" in (report_dir / "report.md").read_text()  # how to get the video is said
+
+
+def test_the_grid_still_shows_nine_test_terrains_with_distances(report_dir):
+    page = (report_dir / "report.md").read_text()
+    assert "## At a glance" in page and "nine test-suite terrains" in page
+    img = iio.imread(report_dir / "grid.png")
+    assert img.shape[:2] == (3 * 240, 3 * 320)
+    tiles = [img[r * 240:(r + 1) * 240, c * 320:(c + 1) * 320] for r in range(3) for c in range(3)]
+    assert all(pixel_std(t) > 15 for t in tiles)  # nine pictures, none blank
+
+
+def test_video_is_rendered_and_linked(tiny_run, tmp_path):
+    p = coevo("report", str(tiny_run), "--out", str(tmp_path), "--no-evaluate", "--no-body", "--no-grid", "--video", "-q")
+    assert "report.html, grid.mp4" in p.stdout
+    frames = iio.imread(tmp_path / "grid.mp4", index=None)
+    assert frames.shape[1:3] == (720, 960) and frames.shape[0] >= 2
+    assert not (tmp_path / "grid.png").exists()
+    assert '<a href="grid.mp4">grid.mp4</a>' in (tmp_path / "report.html").read_text()
+
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="no Chromium here (Debian: apt-get install chromium)")
+def test_report_html_shows_every_image_in_a_headless_browser(report_dir):
+    """The page opened by a real browser: every image decoded (naturalWidth > 0)."""
+    from browser import images_in_page
+
+    shown = images_in_page(CHROMIUM, report_dir / "report.html")
+    assert len(shown) == len(FIGURES)
+    assert all(i["complete"] and i["width"] > 0 and i["height"] > 0 for i in shown), shown

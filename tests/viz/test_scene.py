@@ -60,6 +60,23 @@ def test_render_model_colours_legs_and_crops_the_field():
     np.testing.assert_allclose(d1.xpos, d2.xpos)
 
 
+def test_a_cropped_field_is_drawn_where_the_walker_is():
+    """The crop's ground sits where the field was: under a walker 60 m out, not at the
+    origin (MuJoCo 4.1 ignores geom_pos of a geom compiled at its body's frame)."""
+    import mujoco
+
+    from coevo import physics
+    from coevo.viz import scene
+
+    model = scene.render_model(None, TERRAIN, window=(50, 70, -5, 5), size=(160, 120))
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    floor = model.geom("floor").id
+    assert 55 < data.geom_xpos[floor][0] < 65
+    _, offset = scene.crop_terrain(physics.resolve_terrain(TERRAIN), (50, 70, -5, 5))
+    np.testing.assert_allclose(data.geom_xpos[floor], offset)
+
+
 def test_tracking_camera_follows_with_a_lag():
     from coevo.viz.scene import TrackingCamera
 
