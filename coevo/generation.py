@@ -1,6 +1,7 @@
-"""What one generation of the run loop works with, besides the algorithm: the
-episodes a map ran (``Episodes``), the statistics the metrics record, and a
-constraint handler's ``Prepared`` cut to one individual (validation).
+"""What one generation of the run loop works with, besides the algorithm: its
+stages (``Planned``: asked and decoded; ``Learned``: told), the episodes it asks
+for (``Batch``) and those a map ran (``Episodes``), the statistics the metrics
+record, and a constraint handler's ``Prepared`` cut to one individual (validation).
 """
 
 from __future__ import annotations
@@ -10,6 +11,53 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
+
+
+@dataclass
+class Batch:
+    """Episodes to run: ``jobs``, and for each the ``(individual, environment)`` cell
+    of the ``shape = (n, k)`` arrays its result goes to."""
+
+    jobs: list
+    where: list[tuple[int, int]]
+    shape: tuple[int, int]
+
+    def gather(self, results: list) -> "Episodes":
+        """The ``Episodes`` of ``results`` (one per job, in job order)."""
+        out = Episodes(np.zeros(self.shape), np.full(self.shape, np.nan), len(self.jobs), 0, list(results))
+        for (i, j), r in zip(self.where, results):
+            out.returns[i, j] = r.total_return if math.isfinite(r.total_return) else -np.inf
+            out.distances[i, j] = r.distance if r.steps else np.nan
+            out.steps += r.steps
+        return out
+
+
+@dataclass
+class Planned:
+    """A generation asked and decoded (``Trainer.plan``): its training episodes to run."""
+
+    generation: int
+    phase: int
+    envs: list[str]
+    genomes: np.ndarray  # as told to the optimizer (repaired, where the handler writes back)
+    weights: np.ndarray  # the controllers that run (observation statistics folded in)
+    prep: Any  # the constraint handler's Prepared
+    norm: tuple[np.ndarray, np.ndarray] | None
+    train: Batch
+
+
+@dataclass
+class Learned:
+    """A generation told (``Trainer.learn``): its training outcome and, on a validating
+    generation, the best's validation episodes to run."""
+
+    plan: Planned
+    train: "Episodes"
+    returns: np.ndarray
+    scores: np.ndarray
+    best: int
+    sigma: float
+    validation: Batch | None
 
 
 @dataclass

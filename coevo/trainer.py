@@ -17,7 +17,11 @@ Each generation ``i`` (``p`` counts generations since the current phase began):
 7. with partitioning on, after ``patience`` generations without improvement of g,
    the environments on which the current generalist scores ≥ mean − std form a
    partition owned by it; they leave E and V and training restarts (a new phase,
-   a fresh optimizer) on the rest, until E is empty.
+   a fresh optimizer) on the rest, until E is empty (``coevo.partition``).
+
+``step`` runs one generation: ``plan`` (1–3), its episodes (4), ``learn`` (5) and
+``finish`` (6–7). ``run`` runs the same stages, each validation in one map with the
+next generation's training episodes (``coevo.pipeline``), with the same results.
 
 Randomness: one root ``SeedSequence(config.seed)`` and a child per component
 (``coevo.seeding``). The checkpoint is ``coevo.checkpoint``'s, the run directory
@@ -35,8 +39,8 @@ from typing import Any, Callable
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from coevo import budget
-from coevo.archive import Archive, ArchiveEntry, Partition, atomic_write_bytes, save_archive
+from coevo import budget, partition
+from coevo.archive import Archive, ArchiveEntry, atomic_write_bytes, save_archive
 from coevo.checkpoint import check_resumable, read_checkpoint, records_before, resumable_override, write_checkpoint
 from coevo.config import RunConfig, dump_config
 from coevo.controller import N_PARAMS
@@ -44,7 +48,7 @@ from coevo.evaluation.contract import Evaluator, Job
 from coevo.evaluation.pool import LocalEvaluator
 from coevo.morphology import PARAM_NAMES
 from coevo.normalisation import ObsStats, fold
-from coevo.generation import Episodes, finite_or_none, finite_stat, fitness_stats, repeat_prepared
+from coevo.generation import Batch, Episodes, Learned, Planned, finite_or_none, finite_stat, fitness_stats, repeat_prepared
 from coevo.rundir import CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, append_metrics, load_run_config
 from coevo.schedules import SCHEDULES
 from coevo.seeding import EPISODES, INIT, OPTIMIZER, SCHEDULE, VALIDATION, child_seed, int_seed
@@ -106,6 +110,7 @@ class Trainer:
         self.evaluator = evaluator if evaluator is not None else LocalEvaluator(workers)
         self._own_evaluator = evaluator is None
         self.notes: list[str] = []  # what a resume noticed and the run goes on with (one line each)
+        self.overlap = {"planned": 0, "dropped": 0}  # generations planned beside a validation (coevo.pipeline)
 
     # ------------------------------------------------------------------ set-up
 
@@ -128,28 +133,21 @@ class Trainer:
 
     # ------------------------------------------------------------------ one generation
 
-    def _decode(self, genomes: np.ndarray):
+    def _decode(self, genomes: np.ndarray, generation: int):
         weights = genomes[:, :N_PARAMS]
         morph = self.encoder.decode(genomes[:, N_PARAMS:])
-        prepared = self.handler.prepare(morph, self.lower, self.upper, self.state.generation)
+        prepared = self.handler.prepare(morph, self.lower, self.upper, generation)
         return weights, prepared
 
-    def _episodes(self, weights: np.ndarray, morph: np.ndarray, simulate: np.ndarray,
-                  terrain_seeds: list[tuple[str, int]], steps: int) -> "Episodes":
+    def _jobs(self, weights: np.ndarray, morph: np.ndarray, simulate: np.ndarray,
+              terrain_seeds: list[tuple[str, int]], steps: int) -> Batch:
         """The simulated individuals' ``steps``-step episodes on each ``(terrain, seed)``."""
         jobs, where = [], []
         for i in np.flatnonzero(simulate):
             for j, (terrain, seed) in enumerate(terrain_seeds):
                 jobs.append(Job(morph[i], weights[i], terrain, seed, self.env_kwargs, steps))
                 where.append((i, j))
-        results = self.evaluator.map(jobs)
-        out = Episodes(np.zeros((len(weights), len(terrain_seeds))), np.full((len(weights), len(terrain_seeds)), np.nan),
-                        len(jobs), 0, results)
-        for (i, j), r in zip(where, results):
-            out.returns[i, j] = r.total_return if math.isfinite(r.total_return) else -np.inf
-            out.distances[i, j] = r.distance if r.steps else np.nan
-            out.steps += r.steps
-        return out
+        return Batch(jobs, where, (len(weights), len(terrain_seeds)))
 
     def _obs_norm(self) -> tuple[np.ndarray, np.ndarray] | None:
         """This generation's frozen observation statistics ``(mean, std)``, or None when off."""
@@ -159,61 +157,85 @@ class Trainer:
         return self.obs_stats.mean_std(cfg.min_std)
 
     def step(self) -> dict[str, Any]:
-        """Run one generation; return its metrics record.
+        """Run one generation; return its metrics record (``run`` does the same, its
+        validation episodes overlapped with the next generation's: ``coevo.pipeline``).
 
         The optimizer's linear algebra runs on one BLAS thread: OpenBLAS's results
         differ in the last bits with its thread count (measured: xNES's update on 2
         threads against 1 changed every generation's fitness after the first), which
         would make a run depend on the machine's cores or on ``OMP_NUM_THREADS``."""
         with threadpool_limits(limits=1, user_api="blas"):
-            return self._step()
+            t0 = time.perf_counter()
+            plan = self.plan(self.state.generation, self.state.phase_generation)
+            learned = self.learn(plan, plan.train.gather(self.evaluator.map(plan.train.jobs)))
+            val = learned.validation
+            return self.finish(learned, val.gather(self.evaluator.map(val.jobs)) if val is not None else None, t0)
 
-    def _step(self) -> dict[str, Any]:
-        t0 = time.perf_counter()
+    def plan(self, generation: int, phase_generation: int) -> Planned:
+        """Generation ``generation``'s population, asked and decoded, and its training
+        episodes (not run). Changes nothing but the optimizer's sampling state."""
         st, cfg = self.state, self.config
         # k environments per generation: the schedule's picks for "generations" p·k .. p·k + k − 1
         # (k = 1: the study's one environment of generation p)
         k = cfg.training.envs_per_generation
         envs = [
             st.train_envs[self.schedule(
-                st.phase_generation * k + j, len(st.train_envs), seed=child_seed(self.root, SCHEDULE, st.phase),
+                phase_generation * k + j, len(st.train_envs), seed=child_seed(self.root, SCHEDULE, st.phase),
                 fixed_index=cfg.training.fixed_index,
             )] for j in range(k)
         ]
-        env = envs[0]
         genomes = np.array(self.optimizer.ask(), dtype=np.float64)
-        weights, prep = self._decode(genomes)
+        weights, prep = self._decode(genomes, generation)
         if getattr(prep, "repaired_morph", None) is not None:
             # the handler's write-back: the optimizer is told the repaired genomes
             genomes = np.concatenate([weights, self.encoder.encode(prep.repaired_morph)], axis=1)
         norm = self._obs_norm()
         if norm is not None:  # the controller that runs: the statistics folded into layer 1
             weights = fold(weights, *norm)
-        seeds = [int_seed(child_seed(self.root, EPISODES, st.generation))] + [
-            int_seed(child_seed(self.root, EPISODES, st.generation, j)) for j in range(1, k)
+        seeds = [int_seed(child_seed(self.root, EPISODES, generation))] + [
+            int_seed(child_seed(self.root, EPISODES, generation, j)) for j in range(1, k)
         ]
-        train = self._episodes(weights, prep.simulate_morph, prep.simulate, list(zip(envs, seeds)), self.episode_steps)
-        n_eval, n_steps = train.n, train.steps
-        returns = train.returns.mean(axis=1)  # k = 1: the one episode's return
-        values = np.asarray(self.handler.objective(returns, prep), dtype=np.float64)
-        self.optimizer.tell(genomes, values)
-        scores = np.asarray(self.handler.score(returns, prep), dtype=np.float64)
-        best = int(np.argmin(values))
+        train = self._jobs(weights, prep.simulate_morph, prep.simulate, list(zip(envs, seeds)), self.episode_steps)
+        return Planned(generation, st.phase, envs, genomes, weights, prep, norm, train)
 
+    def validating(self, generation: int) -> bool:
+        t = self.config.training
+        return generation >= t.validate_from and (generation - t.validate_from) % t.validate_every == 0
+
+    def learn(self, plan: Planned, train: Episodes) -> Learned:
+        """Tell the optimizer the training episodes' objective; the observation
+        statistics take them in; the generation's best and, on a validating
+        generation, its validation episodes (not run)."""
+        returns = train.returns.mean(axis=1)  # k = 1: the one episode's return
+        values = np.asarray(self.handler.objective(returns, plan.prep), dtype=np.float64)
+        self.optimizer.tell(plan.genomes, values)
+        scores = np.asarray(self.handler.score(returns, plan.prep), dtype=np.float64)
+        best = int(np.argmin(values))
+        if plan.norm is not None:  # the next generation's statistics include this one's training episodes
+            for r in train.results:
+                if r.reason != "non_finite":  # the states before a blow-up would inflate the std for good
+                    self.obs_stats.add(r.steps, r.obs_sum, r.obs_sq)
+        val = None
+        if self.validating(plan.generation):
+            vs = [(v, self._val_seed[v]) for v in self.state.val_envs]
+            one = np.zeros(len(plan.genomes), dtype=bool)
+            one[best] = bool(plan.prep.simulate[best])
+            val = self._jobs(plan.weights, plan.prep.simulate_morph, one, vs, self.validation_steps)
+        return Learned(plan, train, returns, scores, best, float(self.optimizer.sigma), val)
+
+    def finish(self, learned: Learned, val: Episodes | None, t0: float) -> dict[str, Any]:
+        """The generation's validation (the archive), counters, record and partitioning."""
+        st, cfg = self.state, self.config
+        plan, train, best, prep = learned.plan, learned.train, learned.best, learned.plan.prep
+        n_eval, n_steps = train.n, train.steps
         g = None
         val_distance = np.nan
         added = False
-        validating = st.generation >= cfg.training.validate_from and (
-            (st.generation - cfg.training.validate_from) % cfg.training.validate_every == 0
-        )
-        if validating:
-            vs = [(v, self._val_seed[v]) for v in st.val_envs]
-            one = np.zeros(len(genomes), dtype=bool)
-            one[best] = bool(prep.simulate[best])
-            val = self._episodes(weights, prep.simulate_morph, one, vs, self.validation_steps)
+        if val is not None:
             n_eval, n_steps = n_eval + val.n, n_steps + val.steps
             # score each validation return as the handler scores a return (return − penalty)
-            per_env = np.asarray(self.handler.score(val.returns[best], repeat_prepared(prep, best, len(vs))), dtype=np.float64)
+            per_env = np.asarray(self.handler.score(val.returns[best], repeat_prepared(prep, best, len(st.val_envs))),
+                                 dtype=np.float64)
             val_distance = finite_stat(np.median, val.distances[best])
             g = float(np.mean(per_env))
             if math.isfinite(g) and (st.best_g is None or g > st.best_g):
@@ -229,35 +251,30 @@ class Trainer:
                         scores={v: float(s) for v, s in zip(st.val_envs, per_env)},
                         distances={v: float(d) for v, d in zip(st.val_envs, val.distances[best])},
                         morphology=np.array(prep.simulate_morph[best]),
-                        weights=np.array(weights[best]),
-                        genome=np.array(genomes[best]),
+                        weights=np.array(plan.weights[best]),
+                        genome=np.array(plan.genomes[best]),
                         penalty=float(prep.penalty[best]),
-                        obs_mean=None if norm is None else norm[0].copy(),
-                        obs_std=None if norm is None else norm[1].copy(),
+                        obs_mean=None if plan.norm is None else plan.norm[0].copy(),
+                        obs_std=None if plan.norm is None else plan.norm[1].copy(),
                     )
                 )
         if st.generation >= cfg.training.validate_from and not added:
             st.since_improvement += 1
-        if norm is not None:  # the next generation's statistics include this one's training episodes
-            for r in train.results:
-                if r.reason != "non_finite":  # the states before a blow-up would inflate the std for good
-                    self.obs_stats.add(r.steps, r.obs_sum, r.obs_sq)
-
         st.evaluations += n_eval
         st.env_steps += n_steps
         record = {
             "generation": st.generation,
             "phase": st.phase,
-            "train_env": env,
-            **({"train_envs": envs} if k > 1 else {}),
+            "train_env": plan.envs[0],
+            **({"train_envs": plan.envs} if len(plan.envs) > 1 else {}),
             # statistics of the finite scores (−inf: not feasible under multiobjective,
             # or uncompilable); null when there are none
-            **fitness_stats(scores),
-            "best_return": finite_or_none(returns[best]),
+            **fitness_stats(learned.scores),
+            "best_return": finite_or_none(learned.returns[best]),
             "best_distance": finite_or_none(finite_stat(np.mean, train.distances[best])),
             "generalist_score": g if g is not None and math.isfinite(g) else None,
-            "validation_distance": finite_or_none(val_distance) if validating else None,
-            "validated": validating,
+            "validation_distance": finite_or_none(val_distance) if val is not None else None,
+            "validated": val is not None,
             "archive_added": added,
             "archive_size": len(self.archive.phase_entries(st.phase)),
             "partitions": len(self.archive.partitions),
@@ -265,7 +282,7 @@ class Trainer:
             "env_steps": n_steps,
             "total_evaluations": st.evaluations,
             "total_env_steps": st.env_steps,
-            "sigma": float(self.optimizer.sigma),
+            "sigma": learned.sigma,
             "feasible": int(np.sum(prep.violation <= 0)),
         }
         st.generation += 1
@@ -277,29 +294,12 @@ class Trainer:
         return record
 
     def _maybe_partition(self, record: dict[str, Any]) -> None:
-        st, part = self.state, self.config.training.partition
-        entries = self.archive.phase_entries(st.phase)
-        if not part.enabled or st.since_improvement < part.patience or not entries:
+        taken = partition.take(self.state, self.archive, self.config.training.partition)
+        if taken is None:
             return
-        owner = entries[-1]
-        s = np.array([owner.scores[v] for v in st.val_envs])
-        finite = np.isfinite(s)
-        thr = float(np.mean(s[finite]) - np.std(s[finite])) if finite.any() else -np.inf
-        taken = [v for v, x in zip(st.val_envs, s) if x >= thr]
-        if not taken:  # every score non-finite: the whole rest goes
-            taken = list(st.val_envs)
-        self.archive.partitions.append(Partition(st.phase, taken, owner.index))
-        st.train_envs = [e for e in st.train_envs if e not in taken]
-        st.val_envs = [v for v in st.val_envs if v not in taken]
         record["partitioned"] = taken
-        if not st.train_envs or not st.val_envs:
-            st.finished, st.stop_reason = True, "partitioned"
-            return
-        st.phase += 1
-        st.phase_generation = 0
-        st.since_improvement = 0
-        st.best_g = None
-        self.optimizer = self._new_optimizer(st.phase)
+        if not self.state.finished:
+            self.optimizer = self._new_optimizer(self.state.phase)
 
     # ------------------------------------------------------------------ budgets
 
@@ -313,20 +313,12 @@ class Trainer:
     # ------------------------------------------------------------------ the loop
 
     def run(self, on_generation: Callable[["Trainer", dict[str, Any]], None] | None = None) -> str:
-        """Run until a budget (or partitioning) ends the run; returns the reason."""
+        """Run until a budget (or partitioning) ends the run; returns the reason
+        (``coevo.pipeline``: the generations of ``step``, validation overlapped)."""
+        from coevo import pipeline
+
         try:
-            while (reason := self.budget_reason()) is None:
-                record = self.step()
-                append_metrics(self.run_dir, record)
-                if record["archive_added"] or "partitioned" in record:
-                    save_archive(self.archive, self.run_dir, list(PARAM_NAMES))
-                stop = self.budget_reason()
-                if stop is not None:
-                    self.state.finished, self.state.stop_reason = True, stop
-                if stop is not None or self.state.generation % self.config.checkpoint_every == 0:
-                    self.save_checkpoint()
-                if on_generation is not None:
-                    on_generation(self, record)
+            reason = pipeline.run(self, on_generation)
             if not self.state.finished:
                 self.state.finished, self.state.stop_reason = True, reason
                 self.save_checkpoint()
@@ -336,13 +328,27 @@ class Trainer:
             if self._own_evaluator:
                 self.evaluator.close()
 
+    def after_generation(self, record: dict[str, Any], stop: str | None, optimizer_state: dict | None = None) -> None:
+        """A finished generation's files: its metrics record, the archive when it
+        changed, the checkpoint (every ``checkpoint_every`` generations and at the stop,
+        ``stop`` recorded; ``optimizer_state``: the optimizer's as of now, when it has
+        since been asked for the next generation)."""
+        append_metrics(self.run_dir, record)
+        if record["archive_added"] or "partitioned" in record:
+            save_archive(self.archive, self.run_dir, list(PARAM_NAMES))
+        if stop is not None:
+            self.state.finished, self.state.stop_reason = True, stop
+        if stop is not None or self.state.generation % self.config.checkpoint_every == 0:
+            self.save_checkpoint(optimizer_state)
+
     # ------------------------------------------------------------------ checkpoint
 
-    def save_checkpoint(self) -> None:
+    def save_checkpoint(self, optimizer_state: dict | None = None) -> None:
         """Write ``checkpoint.npz`` atomically (``coevo.checkpoint``)."""
         self.state.obs_stats = self.obs_stats.to_json() if self.config.obs_norm.enabled else None
+        optimizer = optimizer_state if optimizer_state is not None else self.optimizer.state_dict()
         write_checkpoint(self.run_dir / CHECKPOINT_FILE, config=self.config.model_dump(mode="json"),
-                         trainer=asdict(self.state), optimizer=self.optimizer.state_dict(), archive=self.archive,
+                         trainer=asdict(self.state), optimizer=optimizer, archive=self.archive,
                          param_names=list(PARAM_NAMES))
 
     @classmethod
