@@ -2,6 +2,7 @@
 
     python benchmarks/runs.py [--setting quickstart study walker] [--generations 40 20 40]
                               [--workers 1 2] [--reps 2] [--backend batch] [--no-phases]
+                              [--code before=/path/to/old/python --code after=/path/to/new/python]
 
 Each repetition runs every setting once per worker count, alternated (1, 2, 1, 2,
 ...: a virtual machine's speed drifts by ±20 % within minutes), each a real
@@ -41,7 +42,6 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-COEVO = [sys.executable, "-m", "coevo.cli"]
 SETTINGS = {
     "quickstart": [],
     "study": ["--config", str(ROOT / "benchmarks" / "study-validating.toml")],
@@ -61,9 +61,9 @@ def run_digest(run: Path) -> str:
     return h.hexdigest()[:16]
 
 
-def one_run(setting: str, generations: int, workers: int, backend: str, tmp: Path) -> dict:
+def one_run(setting: str, generations: int, workers: int, backend: str, tmp: Path, python: str = sys.executable) -> dict:
     out = tmp / f"{setting}-w{workers}-{time.monotonic_ns()}"
-    cmd = [*COEVO, "train", *SETTINGS[setting], "--set", f"budget.generations={generations}", "--out", str(out),
+    cmd = [python, "-m", "coevo.cli", "train", *SETTINGS[setting], "--set", f"budget.generations={generations}", "--out", str(out),
            "--workers", str(workers), "--backend", backend, "-q"]
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
@@ -74,30 +74,35 @@ def one_run(setting: str, generations: int, workers: int, backend: str, tmp: Pat
 
 
 def scaling(args) -> None:
-    rows: dict[tuple[str, int], list[dict]] = {}
+    rows: dict[tuple[str, str, int], list[dict]] = {}
+    codes = dict(c.split("=", 1) for c in args.code) if args.code else {"this": sys.executable}
     with tempfile.TemporaryDirectory() as tmp:
         for rep in range(args.reps):
             for setting, gens in zip(args.setting, args.generations):
-                for w in args.workers:
-                    r = one_run(setting, gens, w, args.backend, Path(tmp))
-                    rows.setdefault((setting, w), []).append(r)
-                    print(f"  rep {rep} {setting} workers={w}: {r['gen_s']:.1f} s of generations, "
-                          f"{r['wall']:.1f} s in all", file=sys.stderr, flush=True)
+                for code, python in codes.items():
+                    for w in args.workers:
+                        r = one_run(setting, gens, w, args.backend, Path(tmp), python)
+                        rows.setdefault((code, setting, w), []).append(r)
+                        print(f"  rep {rep} {code} {setting} workers={w}: {r['gen_s']:.1f} s of generations, "
+                              f"{r['wall']:.1f} s in all", file=sys.stderr, flush=True)
     base = args.workers[0]
+    first = next(iter(codes))
     print(f"\n### Whole runs, {args.backend} backend, {args.reps} repetition(s), alternated\n")
-    print("| setting | generations | workers | generation time (s) | command (s) | generations / hour | "
-          f"speedup over {base} worker(s) (range) | same results as {base} |")
-    print("|---|---:|---:|---:|---:|---:|---|---|")
+    print("| code | setting | generations | workers | generation time (s) | command (s) | generations / hour | "
+          f"speedup over {base} worker(s) (range) | × {first}'s time, same workers | same results as {base} |")
+    print("|---|---|---:|---:|---:|---:|---:|---|---|---|")
     for setting, gens in zip(args.setting, args.generations):
-        ref = rows[(setting, base)]
-        for w in args.workers:
-            rs = rows[(setting, w)]
-            g = np.median([r["gen_s"] for r in rs])
-            ratios = [a["gen_s"] / b["gen_s"] for a, b in zip(ref, rs)]
-            same = all(r["digest"] == ref[0]["digest"] for r in rs)
-            print(f"| {setting} | {gens} | {w} | {g:.1f} | {np.median([r['wall'] for r in rs]):.1f} | "
-                  f"{3600 * gens / g:.0f} | {np.median(ratios):.2f} ({min(ratios):.2f}–{max(ratios):.2f}) | "
-                  f"{'yes' if same else 'NO'} |")
+        for code in codes:
+            ref = rows[(code, setting, base)]
+            for w in args.workers:
+                rs = rows[(code, setting, w)]
+                g = np.median([r["gen_s"] for r in rs])
+                ratios = [a["gen_s"] / b["gen_s"] for a, b in zip(ref, rs)]
+                vs = [a["gen_s"] / b["gen_s"] for a, b in zip(rows[(first, setting, w)], rs)]
+                same = all(r["digest"] == ref[0]["digest"] for r in rs)
+                print(f"| {code} | {setting} | {gens} | {w} | {g:.1f} | {np.median([r['wall'] for r in rs]):.1f} | "
+                      f"{3600 * gens / g:.0f} | {np.median(ratios):.2f} ({min(ratios):.2f}–{max(ratios):.2f}) | "
+                      f"{np.median(vs):.2f} ({min(vs):.2f}–{max(vs):.2f}) | {'yes' if same else 'NO'} |")
 
 
 def phases(args) -> None:
@@ -165,6 +170,9 @@ def main() -> None:
     ap.add_argument("--workers", type=int, nargs="+", default=[1, len(os.sched_getaffinity(0))])
     ap.add_argument("--reps", type=int, default=2)
     ap.add_argument("--backend", default="batch")
+    ap.add_argument("--code", action="append", default=[],
+                    help="NAME=PYTHON: also alternate the runs over other installs of coevo (e.g. before and after a "
+                         "change); the first is the reference")
     ap.add_argument("--no-phases", action="store_true")
     ap.add_argument("--phases-only", action="store_true")
     args = ap.parse_args()

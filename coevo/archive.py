@@ -174,10 +174,14 @@ def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
 
 def save_archive(archive: Archive, run_dir: Path, param_names: list[str]) -> None:
     """Write ``archive.npz`` then ``archive.json``, each atomically."""
-    run_dir = Path(run_dir)
-    atomic_write_bytes(run_dir / ARCHIVE_NPZ, npz_bytes(archive.arrays()))
+    for name, data in archive_files(archive, param_names):
+        atomic_write_bytes(Path(run_dir) / name, data)
+
+
+def archive_files(archive: Archive, param_names: list[str]) -> list[tuple[str, bytes]]:
+    """``[(file name, bytes)]`` of the archive's files, in the order they are written."""
     doc = json.dumps(archive.to_json(param_names), indent=1, allow_nan=True)
-    atomic_write_bytes(run_dir / ARCHIVE_JSON, doc.encode())
+    return [(ARCHIVE_NPZ, npz_bytes(archive.arrays())), (ARCHIVE_JSON, doc.encode())]
 
 
 def resolve_archive_path(path: Path) -> Path:

@@ -19,6 +19,12 @@ def exhausted(budget: Any, state: Any) -> str | None:
     return None
 
 
+def exhausted_unfinished(budget: Any, state: Any) -> str | None:
+    """``exhausted`` ignoring a recorded finish (after a resume extended the budget);
+    a run that partitioning finished stays finished."""
+    return "partitioned" if state.stop_reason == "partitioned" else exhausted(budget, state)
+
+
 def fraction_done(budget: Any, state: Any) -> float:
     """How far along the nearest limit the run is, 0..1."""
     parts = [getattr(state, spent) / getattr(budget, limit) for limit, spent, _ in LIMITS if getattr(budget, limit)]

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +32,25 @@ def resumable_override(override: str) -> bool:
     return override.strip().startswith(RESUMABLE)
 
 
+@dataclass
+class TrainerState:
+    """Everything besides the optimizer and the archive that a resume needs."""
+
+    generation: int = 0
+    phase: int = 0
+    phase_generation: int = 0
+    train_envs: list[str] = field(default_factory=list)
+    val_envs: list[str] = field(default_factory=list)
+    best_g: float | None = None
+    since_improvement: int = 0
+    evaluations: int = 0
+    env_steps: int = 0
+    wall_s: float = 0.0
+    finished: bool = False
+    stop_reason: str | None = None
+    obs_stats: dict | None = None  # ObsStats.to_json(): observation normalisation's running sums
+
+
 @dataclass(frozen=True)
 class Checkpoint:
     """What a checkpoint holds, read back (`read_checkpoint`)."""
@@ -45,6 +64,13 @@ class Checkpoint:
 def write_checkpoint(path: Path, *, config: dict[str, Any], trainer: dict[str, Any],
                      optimizer: dict[str, Any], archive: Archive, param_names: list[str]) -> None:
     """Write the checkpoint atomically (see the module's docstring for the layout)."""
+    atomic_write_bytes(Path(path), checkpoint_bytes(config=config, trainer=trainer, optimizer=optimizer,
+                                                    archive=archive, param_names=param_names))
+
+
+def checkpoint_bytes(*, config: dict[str, Any], trainer: dict[str, Any], optimizer: dict[str, Any],
+                     archive: Archive, param_names: list[str]) -> bytes:
+    """The checkpoint file's bytes."""
     arrays: dict[str, np.ndarray] = {}
     scalars: dict[str, Any] = {}
     for k, v in optimizer.items():
@@ -57,7 +83,7 @@ def write_checkpoint(path: Path, *, config: dict[str, Any], trainer: dict[str, A
     doc = {"format": CHECKPOINT_FORMAT, "config": config, "trainer": trainer, "optimizer": scalars,
            "archive": archive.to_json(param_names)}
     arrays["state_json"] = np.array(json.dumps(doc, allow_nan=True))
-    atomic_write_bytes(Path(path), npz_bytes(arrays))
+    return npz_bytes(arrays)
 
 
 def read_checkpoint(path: Path) -> Checkpoint:

@@ -154,8 +154,18 @@ def clean_stale_temp_files(run_dir: Path) -> list[str]:
 def append_metrics(run_dir: Path, record: dict[str, Any]) -> None:
     """Append one generation's record to ``metrics.jsonl``, flushed and fsynced (a
     kill leaves at most the last line cut, which a resume rewrites)."""
-    with open(Path(run_dir) / METRICS_FILE, "a") as f:
-        f.write(json.dumps(record, allow_nan=True) + "\n")
+    append_line(Path(run_dir) / METRICS_FILE, metrics_line(record))
+
+
+def metrics_line(record: dict[str, Any]) -> str:
+    """A record as its ``metrics.jsonl`` line."""
+    return json.dumps(record, allow_nan=True) + "\n"
+
+
+def append_line(path: Path, line: str) -> None:
+    """Append ``line`` to ``path``, flushed and fsynced."""
+    with open(path, "a") as f:
+        f.write(line)
         f.flush()
         os.fsync(f.fileno())
 

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any, Callable
 
@@ -40,8 +40,8 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from coevo import budget, partition
-from coevo.archive import Archive, ArchiveEntry, atomic_write_bytes, save_archive
-from coevo.checkpoint import check_resumable, read_checkpoint, records_before, resumable_override, write_checkpoint
+from coevo.archive import Archive, ArchiveEntry, archive_files, atomic_write_bytes, save_archive
+from coevo.checkpoint import TrainerState, check_resumable, checkpoint_bytes, read_checkpoint, records_before, resumable_override
 from coevo.config import RunConfig, dump_config
 from coevo.controller import N_PARAMS
 from coevo.evaluation.contract import Evaluator, Job
@@ -49,29 +49,10 @@ from coevo.evaluation.pool import LocalEvaluator
 from coevo.morphology import PARAM_NAMES
 from coevo.normalisation import ObsStats, fold
 from coevo.generation import Batch, Episodes, Learned, Planned, finite_or_none, finite_stat, fitness_stats, repeat_prepared
-from coevo.rundir import CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, append_metrics, load_run_config
+from coevo.rundir import CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, append_line, load_run_config, metrics_line
 from coevo.schedules import SCHEDULES
 from coevo.seeding import EPISODES, INIT, OPTIMIZER, SCHEDULE, VALIDATION, child_seed, int_seed
 from coevo.terrains.suites import terrain_list
-
-@dataclass
-class TrainerState:
-    """Everything besides the optimizer and the archive that a resume needs."""
-
-    generation: int = 0
-    phase: int = 0
-    phase_generation: int = 0
-    train_envs: list[str] = field(default_factory=list)
-    val_envs: list[str] = field(default_factory=list)
-    best_g: float | None = None
-    since_improvement: int = 0
-    evaluations: int = 0
-    env_steps: int = 0
-    wall_s: float = 0.0
-    finished: bool = False
-    stop_reason: str | None = None
-    obs_stats: dict | None = None  # ObsStats.to_json(): observation normalisation's running sums
-
 
 class Trainer:
     """One run: ``Trainer(config, run_dir).run()``; ``Trainer.resume(run_dir).run()``."""
@@ -111,6 +92,7 @@ class Trainer:
         self._own_evaluator = evaluator is None
         self.notes: list[str] = []  # what a resume noticed and the run goes on with (one line each)
         self.overlap = {"planned": 0, "dropped": 0}  # generations planned beside a validation (coevo.pipeline)
+        self._writer = None  # run's coevo.writer.Writer while it runs
 
     # ------------------------------------------------------------------ set-up
 
@@ -314,11 +296,19 @@ class Trainer:
 
     def run(self, on_generation: Callable[["Trainer", dict[str, Any]], None] | None = None) -> str:
         """Run until a budget (or partitioning) ends the run; returns the reason
-        (``coevo.pipeline``: the generations of ``step``, validation overlapped)."""
+        (``coevo.pipeline``: the generations of ``step``, validation overlapped; the
+        run files written beside it, ``coevo.writer``)."""
         from coevo import pipeline
+        from coevo.writer import Writer
 
+        self._writer = Writer()
         try:
-            reason = pipeline.run(self, on_generation)
+            try:
+                reason = pipeline.run(self, on_generation)
+            finally:  # what was queued reaches the disk, however the loop ended
+                writer, self._writer = self._writer, None
+                writer.close(raise_error=False)
+            writer.close()
             if not self.state.finished:
                 self.state.finished, self.state.stop_reason = True, reason
                 self.save_checkpoint()
@@ -332,24 +322,29 @@ class Trainer:
         """A finished generation's files: its metrics record, the archive when it
         changed, the checkpoint (every ``checkpoint_every`` generations and at the stop,
         ``stop`` recorded; ``optimizer_state``: the optimizer's as of now, when it has
-        since been asked for the next generation)."""
-        append_metrics(self.run_dir, record)
+        since been asked for the next generation). Serialised now; written now, or in
+        this order by ``run``'s writer."""
+        write = self._writer.put if self._writer is not None else _call
+        write(append_line, self.run_dir / METRICS_FILE, metrics_line(record))
         if record["archive_added"] or "partitioned" in record:
-            save_archive(self.archive, self.run_dir, list(PARAM_NAMES))
+            for name, data in archive_files(self.archive, list(PARAM_NAMES)):
+                write(atomic_write_bytes, self.run_dir / name, data)
         if stop is not None:
             self.state.finished, self.state.stop_reason = True, stop
         if stop is not None or self.state.generation % self.config.checkpoint_every == 0:
-            self.save_checkpoint(optimizer_state)
+            write(atomic_write_bytes, self.run_dir / CHECKPOINT_FILE, self._checkpoint(optimizer_state))
 
     # ------------------------------------------------------------------ checkpoint
 
     def save_checkpoint(self, optimizer_state: dict | None = None) -> None:
         """Write ``checkpoint.npz`` atomically (``coevo.checkpoint``)."""
+        atomic_write_bytes(self.run_dir / CHECKPOINT_FILE, self._checkpoint(optimizer_state))
+
+    def _checkpoint(self, optimizer_state: dict | None) -> bytes:
         self.state.obs_stats = self.obs_stats.to_json() if self.config.obs_norm.enabled else None
         optimizer = optimizer_state if optimizer_state is not None else self.optimizer.state_dict()
-        write_checkpoint(self.run_dir / CHECKPOINT_FILE, config=self.config.model_dump(mode="json"),
-                         trainer=asdict(self.state), optimizer=optimizer, archive=self.archive,
-                         param_names=list(PARAM_NAMES))
+        return checkpoint_bytes(config=self.config.model_dump(mode="json"), trainer=asdict(self.state),
+                                optimizer=optimizer, archive=self.archive, param_names=list(PARAM_NAMES))
 
     @classmethod
     def resume(cls, run_dir: Path, *, workers: int = 1, overrides: list[str] | None = None, evaluator: Evaluator | None = None) -> "Trainer":
@@ -375,7 +370,7 @@ class Trainer:
         trainer.state = st = TrainerState(**ck.trainer)
         if st.obs_stats is not None:
             trainer.obs_stats = ObsStats.from_json(st.obs_stats)
-        if st.finished and trainer.budget_reason_unfinished() is None:
+        if st.finished and budget.exhausted_unfinished(config.budget, st) is None:
             st.finished, st.stop_reason = False, None  # the budget was extended
         # metrics past the checkpoint belong to generations that will be re-run
         keep, note = records_before(run_dir / METRICS_FILE, st.generation)
@@ -386,13 +381,6 @@ class Trainer:
         save_archive(trainer.archive, run_dir, list(PARAM_NAMES))
         return trainer
 
-    def budget_reason_unfinished(self) -> str | None:
-        """The budget's verdict ignoring a recorded finish (used after extending a budget)."""
-        if self.state.stop_reason == "partitioned":
-            return "partitioned"
-        saved = self.state.finished
-        self.state.finished = False
-        try:
-            return self.budget_reason()
-        finally:
-            self.state.finished = saved
+
+def _call(fn: Callable[..., Any], *args: Any) -> None:
+    fn(*args)
