@@ -54,6 +54,7 @@ training:
   validation_terrains: null
   validate_from: 0
   validate_every: 10
+  validation_steps: 1000
   envs_per_generation: 1
   partition:
     enabled: false
