@@ -18,7 +18,9 @@ the optimizer is restored from a snapshot taken before the speculative ask (or
 replaced by the new phase's), and its episodes are wasted. The checkpoint written
 after generation i holds the optimizer as it was before the ask. An episode
 depends only on its job, so the archive, metrics and checkpoints are bit for bit
-those of ``Trainer.step`` in a loop (tests/test_pipeline.py).
+those of ``Trainer.step`` in a loop (tests/test_pipeline.py), times aside: a
+validating generation's ``wall_s`` includes the next generation's training episodes
+that ran in its map (the sum over generations is the run's).
 """
 
 from __future__ import annotations
