@@ -41,6 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
+from coevo.evaluation.contract import usable_cpus
+
 ROOT = Path(__file__).resolve().parent.parent
 SETTINGS = {
     "quickstart": [],
@@ -110,6 +112,7 @@ def phases(args) -> None:
     from coevo.config import load_config, read_config_file
     from coevo.evaluation.backends import BACKENDS
     from coevo.trainer import Trainer
+    from throughput import cpu_seconds  # benchmarks/throughput.py: this script's folder is on the path
 
     print(f"\n### Where a run's time goes ({args.backend} backend)\n")
     print("| setting | workers | run (s) | in map (s) | maps | outside map (s) | workers busy | "
@@ -139,11 +142,11 @@ def phases(args) -> None:
                 tr = Trainer(cfg, Path(tmp) / "run", evaluator=ev)
                 tr.start()
                 pids = ev.pids() if hasattr(ev, "pids") else []
-                cpu0 = _cpu(pids) if pids else None
+                cpu0 = cpu_seconds(pids) if pids else None
                 t0 = time.perf_counter()
                 tr.run()
                 wall = time.perf_counter() - t0
-                busy = (_cpu(pids) - cpu0) / (len(pids) * wall) if pids else None
+                busy = (cpu_seconds(pids) - cpu0) / (len(pids) * wall) if pids else None
             ev.close()
             overlap = getattr(tr, "overlap", None)
             shown = "–" if overlap is None else f"{overlap['planned']} / {overlap['dropped']}"
@@ -152,22 +155,12 @@ def phases(args) -> None:
                   f"{busy_s} | {shown} |")
 
 
-def _cpu(pids: list[int]) -> float:
-    """CPU seconds (user + system) of the processes ``pids``, from /proc."""
-    tick = os.sysconf("SC_CLK_TCK")
-    total = 0.0
-    for pid in pids:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-        total += (int(fields[11]) + int(fields[12])) / tick
-    return total
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--setting", nargs="+", default=["quickstart", "study", "walker"], choices=list(SETTINGS))
     ap.add_argument("--generations", type=int, nargs="+", default=None,
                     help="per setting (default: quickstart 40, study 20, walker 40)")
-    ap.add_argument("--workers", type=int, nargs="+", default=[1, len(os.sched_getaffinity(0))])
+    ap.add_argument("--workers", type=int, nargs="+", default=[1, usable_cpus()])
     ap.add_argument("--reps", type=int, default=2)
     ap.add_argument("--backend", default="batch")
     ap.add_argument("--code", action="append", default=[],
@@ -180,7 +173,7 @@ def main() -> None:
     args.generations = args.generations or [default[s] for s in args.setting]
     if len(args.generations) != len(args.setting):
         ap.error("--generations needs one number per --setting")
-    print(f"{os.cpu_count()} CPUs, {len(os.sched_getaffinity(0))} usable; python {sys.version.split()[0]}")
+    print(f"{os.cpu_count()} CPUs, {usable_cpus()} usable; python {sys.version.split()[0]}")
     if not args.phases_only:
         scaling(args)
     if not args.no_phases:

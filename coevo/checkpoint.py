@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from coevo.archive import Archive, atomic_write_bytes, npz_bytes
+from coevo.archive import Archive, npz_bytes
 
 CHECKPOINT_FORMAT = "coevo-checkpoint/1"
 
@@ -61,16 +61,10 @@ class Checkpoint:
     archive: Archive
 
 
-def write_checkpoint(path: Path, *, config: dict[str, Any], trainer: dict[str, Any],
-                     optimizer: dict[str, Any], archive: Archive, param_names: list[str]) -> None:
-    """Write the checkpoint atomically (see the module's docstring for the layout)."""
-    atomic_write_bytes(Path(path), checkpoint_bytes(config=config, trainer=trainer, optimizer=optimizer,
-                                                    archive=archive, param_names=param_names))
-
-
 def checkpoint_bytes(*, config: dict[str, Any], trainer: dict[str, Any], optimizer: dict[str, Any],
                      archive: Archive, param_names: list[str]) -> bytes:
-    """The checkpoint file's bytes."""
+    """The checkpoint file's bytes (see the module's docstring for the layout); the
+    trainer writes them with ``archive.atomic_write_bytes``."""
     arrays: dict[str, np.ndarray] = {}
     scalars: dict[str, Any] = {}
     for k, v in optimizer.items():

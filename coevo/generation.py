@@ -62,7 +62,7 @@ class Learned:
 
 @dataclass
 class Episodes:
-    """What ``Trainer._episodes`` ran: ``(n, k)`` returns (−inf: not finite) and
+    """What a ``Batch`` of episodes ran (``Batch.gather``): ``(n, k)`` returns (−inf: not finite) and
     forward distances (NaN: not simulated), episodes, control steps, the results."""
 
     returns: np.ndarray

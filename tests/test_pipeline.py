@@ -53,27 +53,23 @@ def files(run: Path) -> dict:
     return out
 
 
-def both(tmp: Path, *overrides: str, workers: int = 1, backend: str = "batch", base: dict = BASE) -> tuple[dict, dict]:
+def both(tmp: Path, *overrides: str, workers: int = 1, backend: str = "batch", base: dict = BASE):
+    """The files of ``run`` and of ``step`` in a loop, and ``run``'s overlap counts."""
     cfg = load_config(base=base, overrides=list(overrides))
-    got = []
+    got, overlap = [], None
     for name, loop in (("run", lambda tr: tr.run()), ("step", sequential)):
         tr = Trainer(cfg, tmp / name, evaluator=make_evaluator(backend, workers))
         tr.start()
         loop(tr)
         got.append(files(tmp / name))
-        if name == "run":
-            got[0]["overlap"] = dict(tr.overlap)
-    assert got[0].pop("overlap")["planned"] > 0
-    return got[0], got[1]
+        overlap = overlap or dict(tr.overlap)
+    assert overlap["planned"] > 0
+    return got[0], got[1], overlap
 
 
 def test_overlapped_run_equals_one_generation_after_the_other(tmp_path: Path):
-    cfg = load_config(base=BASE)
-    tr = Trainer(cfg, tmp_path / "count", evaluator=make_evaluator("batch", 1))
-    tr.start()
-    tr.run()
-    assert tr.overlap["dropped"] >= 1 and tr.overlap["planned"] >= 3  # dropped where a phase ended
-    run, step = both(tmp_path)
+    run, step, overlap = both(tmp_path)
+    assert overlap["dropped"] >= 1 and overlap["planned"] >= 3  # dropped where a phase ended
     assert run == step
     recs = run["metrics"]
     assert any("partitioned" in r for r in recs)  # a phase ended: an overlapped generation was dropped
@@ -87,18 +83,15 @@ def test_a_budget_reached_by_validation_drops_the_overlapped_generation(tmp_path
     base = {**BASE, "optimizer": {"kind": optimizer, "sigma0": 0.05, "popsize": 6},
             "budget": {"generations": None, "env_steps": 900},
             "training": {**BASE["training"], "validate_every": 1, "partition": {"enabled": False}}}
-    tr = Trainer(load_config(base=base), tmp_path / "count", evaluator=make_evaluator("batch", 1))
-    tr.start()
-    tr.run()
-    assert tr.overlap["dropped"] == 1
-    run, step = both(tmp_path, base=base)
+    run, step, overlap = both(tmp_path, base=base)
+    assert overlap["dropped"] == 1
     assert run == step
     assert run["metrics"][-1]["validated"] and run["trainer"]["stop_reason"] == "env_steps"
 
 
 def test_overlap_is_the_same_on_two_workers(tmp_path: Path):
-    run, step = both(tmp_path, workers=2)
-    one, _ = both(tmp_path / "one")
+    run, step, _ = both(tmp_path, workers=2)
+    one, _, _ = both(tmp_path / "one")
     assert run == step == one
 
 

@@ -16,7 +16,7 @@ import re
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterator, Mapping, Sequence
+from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -101,39 +101,35 @@ class _Drawer:
 
     def __init__(self, morphology: Any, tiles: Sequence[Tile], terrains: Sequence[Any], size: tuple[int, int],
                  fast: bool) -> None:
-        import mujoco
-
-        from coevo import physics
         from coevo.viz import scene
         from coevo.viz.gl import make_renderer
 
-        self.tiles, self.size = list(tiles), size
-        reach = physics.build(morphology, "flat").geometry.reach
-        camera = scene.TrackingCamera(distance=max(3.0, 3.5 * reach))
-        self.models, self.data, self.cams, self.renderers = [], [], [], []
+        self.tiles = list(tiles)
+        camera = scene.tracking_camera(morphology)
+        self.models, self.cams, self.renderers = [], [], []
         try:
             for tile, terrain in zip(self.tiles, terrains):
                 q = tile.recording.qpos
                 model = scene.render_model(morphology, terrain, window=scene.path_window(q[:, :2]), size=size,
                                            fast=fast)
                 self.models.append(model)
-                self.data.append(mujoco.MjData(model))
                 self.cams.append(list(camera.cameras(q[:, :3], tile.recording.dt)))
                 self.renderers.append(make_renderer(model, *size))
         except BaseException:
             self.close()
             raise
 
-    def tile(self, k: int, t: int) -> np.ndarray:
-        import mujoco
+    def frames(self, k: int, steps: Iterable[int]) -> Iterator[np.ndarray]:
+        """Tile ``k``'s labelled frames at the control steps ``steps`` (past the end of its
+        episode: its last state)."""
+        from coevo.viz import scene
 
         rec = self.tiles[k].recording
-        i = min(t, rec.steps - 1)
-        d = self.data[k]
-        d.qpos[:] = rec.qpos[i]
-        mujoco.mj_forward(self.models[k], d)
-        self.renderers[k].update_scene(d, camera=self.cams[k][i])
-        return label(self.renderers[k].render(), tile_lines(self.tiles[k], i))
+        at = [min(t, rec.steps - 1) for t in steps]
+        shown = scene.frames(self.models[k], (rec.qpos[i] for i in at), (self.cams[k][i] for i in at),
+                             self.renderers[k])
+        for i, img in zip(at, shown):
+            yield label(img, tile_lines(self.tiles[k], i))
 
     def close(self) -> None:
         for r in self.renderers:
@@ -206,8 +202,9 @@ def render_grid(morphology: Any, weights: np.ndarray, terrains: Sequence[Any], p
     drawer = _Drawer(morphology, tiles, terrains, size, fast)
     try:
         def frames() -> Iterator[np.ndarray]:
+            streams = [drawer.frames(k, range(n)) for k in range(len(tiles))]
             for t in range(n):
-                yield compose([drawer.tile(k, t) for k in range(len(tiles))], cols, rows, width, height)
+                yield compose([next(s) for s in streams], cols, rows, width, height)
                 if progress is not None:
                     progress(t + 1, n)
 
@@ -225,11 +222,18 @@ def still(morphology: Any, weights: np.ndarray, terrains: Sequence[Any], *, seed
     from coevo import physics
 
     terrains = [physics.resolve_terrain(t) for t in terrains]
-    cols, rows = grid or fit_grid(len(terrains))
     tiles = record_tiles(morphology, weights, terrains, seed=seed, env_kwargs=env_kwargs, max_steps=max_steps)
+    return draw_still(morphology, tiles, terrains, grid=grid, tile=tile, fast=fast), tiles
+
+
+def draw_still(morphology: Any, tiles: Sequence[Tile], terrains: Sequence[Any], *,
+               grid: tuple[int, int] | None = None, tile: tuple[int, int] = TILE, fast: bool = False) -> np.ndarray:
+    """``still``'s picture of episodes already recorded (``record_tiles``, or a
+    ``GridSummary``'s ``tiles``) on ``terrains`` (``TerrainData``)."""
+    cols, rows = grid or fit_grid(len(tiles))
     drawer = _Drawer(morphology, tiles, terrains, tile, fast)
     try:
-        images = [drawer.tile(k, t.recording.steps - 1) for k, t in enumerate(tiles)]
+        images = [next(drawer.frames(k, [t.recording.steps - 1])) for k, t in enumerate(tiles)]
     finally:
         drawer.close()
-    return compose(images, cols, rows, cols * tile[0], rows * tile[1]), tiles
+    return compose(images, cols, rows, cols * tile[0], rows * tile[1])

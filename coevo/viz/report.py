@@ -277,12 +277,15 @@ def _pictures_of_grid(rep: Report, chosen: Any, cfg: Any, still: bool, video: bo
 
     terrains = [make_terrain(t) for t in spread(suite_terrains(GRID_SUITE), GRID[0] * GRID[1])]
     kwargs = dict(seed=episode_seeds(cfg.seed, 1)[0], env_kwargs=cfg.env.env_kwargs(), max_steps=cfg.env.episode_steps)
-    if still:
-        _picture(rep, "grid", lambda: grid.still(chosen.morphology, chosen.weights, terrains, grid=GRID, **kwargs)[0])
+    recorded = None
     if video:
         try:
             gl.setup()
-            rep.video = grid.render_grid(chosen.morphology, chosen.weights, terrains, rep.out_dir / GRID_VIDEO,
-                                         grid=GRID, fast=True, **kwargs).path
+            made = grid.render_grid(chosen.morphology, chosen.weights, terrains, rep.out_dir / GRID_VIDEO,
+                                    grid=GRID, fast=True, **kwargs)
+            rep.video, recorded = made.path, made.tiles
         except gl.NoOffscreenGL as exc:
             rep.notes.append(f"no grid video: {exc}")
+    if still:  # the video's episodes, when it recorded them
+        _picture(rep, "grid", lambda: grid.draw_still(chosen.morphology, recorded, terrains, grid=GRID) if recorded
+                 else grid.still(chosen.morphology, chosen.weights, terrains, grid=GRID, **kwargs)[0])

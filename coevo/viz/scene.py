@@ -204,6 +204,14 @@ class TrackingCamera:
             yield cam
 
 
+def tracking_camera(morphology: Any) -> TrackingCamera:
+    """The ``TrackingCamera`` videos of ``morphology`` use: far enough for its legs' reach."""
+    from coevo import physics
+
+    reach = physics.build(morphology, "flat").geometry.reach
+    return TrackingCamera(distance=max(3.0, 3.5 * reach))
+
+
 def frames(model: Any, qpos: Iterable[np.ndarray], cameras: Iterable[Any], renderer: Any) -> Iterator[np.ndarray]:
     """RGB frames ``(height, width, 3)`` uint8 of ``model`` in each state of ``qpos``,
     seen by the matching camera, drawn with ``renderer`` (a ``mujoco.Renderer``)."""

@@ -201,8 +201,7 @@ def render_video(
     model = scene.render_model(morphology, terrain, window=scene.path_window(qpos[:, :2]), size=(width, height),
                                 fast=fast)
     if camera is None:
-        reach = physics.build(morphology, "flat").geometry.reach
-        camera = scene.TrackingCamera(distance=max(3.0, 3.5 * reach))
+        camera = scene.tracking_camera(morphology)
     t0 = time.perf_counter()
     renderer = make_renderer(model, width, height)
     try:
