@@ -13,7 +13,7 @@ field and what is allowed (:func:`format_validation_error`).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
@@ -141,6 +141,11 @@ class TrainingConfig(_Model):
     validation_steps: int | None = Field(
         None, ge=1, le=1_000_000,
         description="Control steps of a validation episode (None: env.episode_steps, the study's); the test yardstick is 1000.",
+    )
+    validation_candidate: Literal["best", "center"] = Field(
+        "best",
+        description="Who a validating generation scores on V: best (the generation's best, the study's) or center "
+        "(the search distribution's mean after the generation's update, as OpenAI-ES reports its policy).",
     )
     envs_per_generation: int = Field(
         1, ge=1, le=1000, description="Environments of E each individual is scored on per generation (mean return); study: 1."

@@ -49,7 +49,7 @@ class Planned:
 @dataclass
 class Learned:
     """A generation told (``Trainer.learn``): its training outcome and, on a validating
-    generation, the best's validation episodes to run."""
+    generation, the candidate's validation episodes to run."""
 
     plan: Planned
     train: "Episodes"
@@ -58,6 +58,17 @@ class Learned:
     best: int
     sigma: float
     validation: Batch | None
+    candidate: "Candidate | None" = None
+
+
+@dataclass
+class Candidate:
+    """The individual a validating generation scores on V (``Trainer._candidate``): its
+    genome, its controller as run (``(1, n_params)``) and the handler's ``Prepared`` (one row)."""
+
+    genome: np.ndarray
+    weights: np.ndarray
+    prep: Any
 
 
 @dataclass

@@ -11,7 +11,9 @@ Each generation ``i`` (``p`` counts generations since the current phase began):
    generation, shared by the population); fitness = return − penalty;
 5. the optimizer is told the handler's objective (to minimise: the one place the
    sign flips is the handler's ``objective``);
-6. on validating generations the generation's best is scored on all of V:
+6. on validating generations the generation's best (or, with
+   ``training.validation_candidate = "center"``, the search distribution's centre
+   after step 5) is scored on all of V:
    g = mean over V of (return − penalty); if g beats the last entry of G it is
    appended to G (the archive);
 7. with partitioning on, after ``patience`` generations without improvement of g,
@@ -48,7 +50,7 @@ from coevo.evaluation.contract import Evaluator, Job
 from coevo.evaluation.pool import LocalEvaluator
 from coevo.morphology import PARAM_NAMES
 from coevo.normalisation import ObsStats, fold
-from coevo.generation import Batch, Episodes, Learned, Planned, finite_or_none, finite_stat, fitness_stats, repeat_prepared
+from coevo.generation import Batch, Candidate, Episodes, Learned, Planned, finite_or_none, finite_stat, fitness_stats, repeat_prepared
 from coevo.rundir import CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, append_line, load_run_config, metrics_line
 from coevo.schedules import SCHEDULES
 from coevo.seeding import EPISODES, INIT, OPTIMIZER, SCHEDULE, VALIDATION, child_seed, int_seed
@@ -121,6 +123,27 @@ class Trainer:
         prepared = self.handler.prepare(morph, self.lower, self.upper, generation)
         return weights, prepared
 
+    def _controllers(self, genomes: np.ndarray, generation: int, norm: tuple[np.ndarray, np.ndarray] | None):
+        """``(genomes, weights, prep)``: the genomes as told to the optimizer (repaired,
+        where the handler writes back), the controllers that run (the observation
+        statistics ``norm`` folded into layer 1) and the handler's Prepared."""
+        weights, prep = self._decode(genomes, generation)
+        if getattr(prep, "repaired_morph", None) is not None:
+            genomes = np.concatenate([weights, self.encoder.encode(prep.repaired_morph)], axis=1)
+        if norm is not None:
+            weights = fold(weights, *norm)
+        return genomes, weights, prep
+
+    def _candidate(self, plan: Planned, best: int) -> Candidate:
+        """The individual a validating generation scores on V (``training.validation_candidate``):
+        the generation's best, or the search distribution's centre after this generation's
+        update, decoded and prepared as an individual and run with the generation's statistics."""
+        if self.config.training.validation_candidate == "best":
+            return Candidate(plan.genomes[best], plan.weights[best:best + 1], repeat_prepared(plan.prep, best, 1))
+        centre = np.array(self.optimizer.mean, dtype=np.float64)[None]
+        genomes, weights, prep = self._controllers(centre, plan.generation, plan.norm)
+        return Candidate(genomes[0], weights, prep)
+
     def _jobs(self, weights: np.ndarray, morph: np.ndarray, simulate: np.ndarray,
               terrain_seeds: list[tuple[str, int]], steps: int) -> Batch:
         """The simulated individuals' ``steps``-step episodes on each ``(terrain, seed)``."""
@@ -166,14 +189,8 @@ class Trainer:
                 fixed_index=cfg.training.fixed_index,
             )] for j in range(k)
         ]
-        genomes = np.array(self.optimizer.ask(), dtype=np.float64)
-        weights, prep = self._decode(genomes, generation)
-        if getattr(prep, "repaired_morph", None) is not None:
-            # the handler's write-back: the optimizer is told the repaired genomes
-            genomes = np.concatenate([weights, self.encoder.encode(prep.repaired_morph)], axis=1)
         norm = self._obs_norm()
-        if norm is not None:  # the controller that runs: the statistics folded into layer 1
-            weights = fold(weights, *norm)
+        genomes, weights, prep = self._controllers(np.array(self.optimizer.ask(), dtype=np.float64), generation, norm)
         seeds = [int_seed(child_seed(self.root, EPISODES, generation))] + [
             int_seed(child_seed(self.root, EPISODES, generation, j)) for j in range(1, k)
         ]
@@ -197,13 +214,12 @@ class Trainer:
             for r in train.results:
                 if r.reason != "non_finite":  # the states before a blow-up would inflate the std for good
                     self.obs_stats.add(r.steps, r.obs_sum, r.obs_sq)
-        val = None
+        val, cand = None, None
         if self.validating(plan.generation):
             vs = [(v, self._val_seed[v]) for v in self.state.val_envs]
-            one = np.zeros(len(plan.genomes), dtype=bool)
-            one[best] = bool(plan.prep.simulate[best])
-            val = self._jobs(plan.weights, plan.prep.simulate_morph, one, vs, self.validation_steps)
-        return Learned(plan, train, returns, scores, best, float(self.optimizer.sigma), val)
+            cand = self._candidate(plan, best)
+            val = self._jobs(cand.weights, cand.prep.simulate_morph, cand.prep.simulate, vs, self.validation_steps)
+        return Learned(plan, train, returns, scores, best, float(self.optimizer.sigma), val, cand)
 
     def finish(self, learned: Learned, val: Episodes | None, t0: float) -> dict[str, Any]:
         """The generation's validation (the archive), counters, record and partitioning."""
@@ -216,9 +232,10 @@ class Trainer:
         if val is not None:
             n_eval, n_steps = n_eval + val.n, n_steps + val.steps
             # score each validation return as the handler scores a return (return − penalty)
-            per_env = np.asarray(self.handler.score(val.returns[best], repeat_prepared(prep, best, len(st.val_envs))),
+            cand = learned.candidate
+            per_env = np.asarray(self.handler.score(val.returns[0], repeat_prepared(cand.prep, 0, len(st.val_envs))),
                                  dtype=np.float64)
-            val_distance = finite_stat(np.median, val.distances[best])
+            val_distance = finite_stat(np.median, val.distances[0])
             g = float(np.mean(per_env))
             if math.isfinite(g) and (st.best_g is None or g > st.best_g):
                 added = True
@@ -231,11 +248,11 @@ class Trainer:
                         generation=st.generation,
                         score=g,
                         scores={v: float(s) for v, s in zip(st.val_envs, per_env)},
-                        distances={v: float(d) for v, d in zip(st.val_envs, val.distances[best])},
-                        morphology=np.array(prep.simulate_morph[best]),
-                        weights=np.array(plan.weights[best]),
-                        genome=np.array(plan.genomes[best]),
-                        penalty=float(prep.penalty[best]),
+                        distances={v: float(d) for v, d in zip(st.val_envs, val.distances[0])},
+                        morphology=np.array(cand.prep.simulate_morph[0]),
+                        weights=np.array(cand.weights[0]),
+                        genome=np.array(cand.genome),
+                        penalty=float(cand.prep.penalty[0]),
                         obs_mean=None if plan.norm is None else plan.norm[0].copy(),
                         obs_std=None if plan.norm is None else plan.norm[1].copy(),
                     )

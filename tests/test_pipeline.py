@@ -76,6 +76,11 @@ def test_overlapped_run_equals_one_generation_after_the_other(tmp_path: Path):
     assert sum(r["validated"] for r in recs) >= 3
 
 
+def test_overlap_with_the_centre_validated(tmp_path: Path):
+    run, step, _ = both(tmp_path, "training.validation_candidate=center")
+    assert run == step
+
+
 @pytest.mark.parametrize("optimizer", ["xnes", "cmaes"])
 def test_a_budget_reached_by_validation_drops_the_overlapped_generation(tmp_path: Path, optimizer: str):
     # every generation validates, so the run ends on a validating generation whose plan for the next one

@@ -103,6 +103,46 @@ def test_validation_steps_set_the_validation_episodes_only(tmp_path: Path):
         assert again.score == want and again.steps == [30], t
 
 
+def test_validating_the_centre_scores_the_search_distributions_mean(tmp_path: Path):
+    """With validation_candidate = center a validating generation scores the optimizer's
+    mean after its update, run with the generation's observation statistics: the search is
+    the same as the study's (best), each entry is that mean (its body repaired) and replays
+    its stored scores."""
+    from coevo.controller import N_PARAMS
+    from coevo.evaluation.suite import score_entry
+    from coevo.normalisation import fold
+
+    steps = ("budget.generations=10", "optimizer.kind=snes", "optimizer.mirrored=true", "obs_norm.enabled=true",
+             "constraints.kind=repair")
+    best = make(tmp_path / "b", *steps)
+    best.run()
+    centre = make(tmp_path / "c", *steps, "training.validation_candidate=center")
+    added = 0
+    while centre.budget_reason() is None:
+        record = centre.step()  # after step: the optimizer as told, before the next ask
+        centre.after_generation(record, centre.budget_reason())
+        if record["archive_added"]:
+            added += 1
+            entry, mean = centre.archive.entries[-1], centre.optimizer.mean
+            assert np.array_equal(entry.genome[:N_PARAMS], mean[:N_PARAMS])  # the body: the mean's, repaired
+            lo, hi = centre.lower, centre.upper
+            assert np.all((lo <= entry.morphology) & (entry.morphology <= hi))
+            assert np.array_equal(entry.weights, fold(mean[None, :N_PARAMS], entry.obs_mean, entry.obs_std)[0])
+    centre.evaluator.close()
+    assert added >= 2
+    a, c = records(tmp_path / "b"), records(tmp_path / "c")
+    assert [r["best"] for r in a] == [r["best"] for r in c] and [r["mean"] for r in a] == [r["mean"] for r in c]
+    assert [r["generalist_score"] for r in a] != [r["generalist_score"] for r in c]
+    entry = centre.archive.entries[-1]
+    for t, want in entry.scores.items():
+        (again,) = score_entry(entry.morphology, entry.weights, [t], env_kwargs=centre.config.env.env_kwargs(),
+                               episode_steps=12, seeds=[centre._val_seed[t]], penalty=entry.penalty,
+                               evaluator=centre.evaluator)
+        assert again.score == want, t
+    with pytest.raises(Exception, match="validation_candidate"):
+        make(tmp_path / "x", "training.validation_candidate=mean")
+
+
 def test_schedules(tmp_path: Path):
     terrains = ["flat", "rough:block_size=3,floor_height=0.2", "rough:block_size=4,floor_height=0.3"]
     base = dict(BASE, training={"terrains": terrains, "validate_from": 100})
