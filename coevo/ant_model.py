@@ -322,16 +322,13 @@ def body_geometry(model: mujoco.MjModel, noise_scale: float, samples: int = 5,
 
     def grid(in_range: bool) -> np.ndarray:
         """(samples², nq): hips and ankles swept over their intervals."""
-        joints = [(hips, _intervals(hips, in_range)), (ankles, _intervals(ankles, in_range))]
         t = np.linspace(0.0, 1.0, samples)
-        out = []
-        for th in t:
-            for ta in t:
-                q = base.copy()
-                for (group, (lo, hi)), frac in zip(joints, (th, ta)):
-                    q[model.jnt_qposadr[group]] = lo + (hi - lo) * frac
-                out.append(q)
-        return np.array(out)
+        out = np.tile(base, (samples * samples, 1))
+        # row i * samples + j: hips at t[i] of their intervals, ankles at t[j]
+        for group, frac in ((hips, np.repeat(t, samples)), (ankles, np.tile(t, samples))):
+            lo, hi = _intervals(group, in_range)
+            out[:, model.jnt_qposadr[group]] = lo + (hi - lo) * frac[:, None]
+        return out
 
     def _intervals(group, in_range):
         lo, hi = np.array([_joint_interval(model, j, s, in_range=in_range) for j in group]).T
