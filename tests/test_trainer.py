@@ -38,7 +38,10 @@ def records(tmp: Path) -> list[dict]:
 @pytest.mark.parametrize("handler", CONSTRAINTS.names())
 @pytest.mark.parametrize("encoder", ENCODERS.names())
 def test_every_combination_runs_two_generations(tmp_path: Path, encoder: str, handler: str, optimizer: str):
-    tr = make(tmp_path, f"encoder.kind={encoder}", f"constraints.kind={handler}", f"optimizer.kind={optimizer}")
+    # each optimizer with each encoder and handler; validating the centre with one of the three
+    candidate = "center" if optimizer == "snes" else "best"
+    tr = make(tmp_path, f"encoder.kind={encoder}", f"constraints.kind={handler}", f"optimizer.kind={optimizer}",
+              f"training.validation_candidate={candidate}")
     assert tr.run() == "generations"
     recs = records(tmp_path)
     assert [r["generation"] for r in recs] == [0, 1]
