@@ -151,19 +151,14 @@ def clean_stale_temp_files(run_dir: Path) -> list[str]:
     return removed
 
 
-def append_metrics(run_dir: Path, record: dict[str, Any]) -> None:
-    """Append one generation's record to ``metrics.jsonl``, flushed and fsynced (a
-    kill leaves at most the last line cut, which a resume rewrites)."""
-    append_line(Path(run_dir) / METRICS_FILE, metrics_line(record))
-
-
 def metrics_line(record: dict[str, Any]) -> str:
-    """A record as its ``metrics.jsonl`` line."""
+    """A generation's record as its ``metrics.jsonl`` line (``append_line`` writes it)."""
     return json.dumps(record, allow_nan=True) + "\n"
 
 
 def append_line(path: Path, line: str) -> None:
-    """Append ``line`` to ``path``, flushed and fsynced."""
+    """Append ``line`` to ``path``, flushed and fsynced (a kill leaves at most the last
+    line cut, which a resume rewrites: ``coevo.checkpoint.records_before``)."""
     with open(path, "a") as f:
         f.write(line)
         f.flush()

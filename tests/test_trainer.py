@@ -127,8 +127,8 @@ def test_validating_the_centre_scores_the_search_distributions_mean(tmp_path: Pa
         if record["archive_added"]:
             added += 1
             entry, mean = centre.archive.entries[-1], centre.optimizer.mean
-            assert np.array_equal(entry.genome[:N_PARAMS], mean[:N_PARAMS])  # the body: the mean's, repaired
-            lo, hi = centre.lower, centre.upper
+            assert np.array_equal(entry.genome[:N_PARAMS], mean[:N_PARAMS])
+            lo, hi = centre.lower, centre.upper  # the body: the mean's, repaired into the bounds
             assert np.all((lo <= entry.morphology) & (entry.morphology <= hi))
             assert np.array_equal(entry.weights, fold(mean[None, :N_PARAMS], entry.obs_mean, entry.obs_std)[0])
     centre.evaluator.close()
@@ -142,7 +142,9 @@ def test_validating_the_centre_scores_the_search_distributions_mean(tmp_path: Pa
                                episode_steps=12, seeds=[centre._val_seed[t]], penalty=entry.penalty,
                                evaluator=centre.evaluator)
         assert again.score == want, t
-    with pytest.raises(Exception, match="validation_candidate"):
+    from coevo.config import ConfigError
+
+    with pytest.raises(ConfigError, match="validation_candidate"):
         make(tmp_path / "x", "training.validation_candidate=mean")
 
 
