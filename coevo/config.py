@@ -185,6 +185,13 @@ class RunConfig(_Model):
     obs_norm: ObsNormConfig = Field(default_factory=ObsNormConfig)
     checkpoint_every: int = Field(1, ge=1, description="Write the checkpoint every n generations.")
 
+    @property
+    def validation_episode_steps(self) -> int:
+        """Control steps of a validation episode: the length the archive's scores are
+        measured on, so also what ``evaluate``, ``compare``, ``render`` and ``report``
+        replay an entry for unless told otherwise."""
+        return self.training.validation_steps or self.env.episode_steps
+
 
 def _first(union: Any) -> type:
     """The first member of an ``Annotated[Union[...], discriminator]`` (the default)."""

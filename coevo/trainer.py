@@ -75,7 +75,7 @@ class Trainer:
         self.schedule = SCHEDULES.get(config.training.schedule)
         self.env_kwargs = config.env.env_kwargs()
         self.episode_steps = config.env.episode_steps
-        self.validation_steps = config.training.validation_steps or config.env.episode_steps
+        self.validation_steps = config.validation_episode_steps
         all_train = terrain_list(config.training.suite, config.training.terrains)
         t = config.training
         if t.validation_terrains or t.validation_suite:

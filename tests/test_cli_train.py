@@ -102,6 +102,23 @@ def test_evaluate_reports_distances_and_replays_for_other_lengths(tiny_run: Path
     assert bad.returncode != 0 and "--steps" in bad.stderr and "Traceback" not in bad.stderr
 
 
+def test_replays_last_as_long_as_the_runs_validation_episodes(tmp_path: Path):
+    """An archive's scores are measured on validation episodes: with
+    training.validation_steps set, evaluate and compare replay that length unless --steps
+    says otherwise (that an entry replays its stored scores at that length is
+    tests/test_trainer.py's)."""
+    cfg = write_tiny(tmp_path)
+    run = tmp_path / "run"
+    coevo("train", "--config", str(cfg), "--out", str(run), "--workers", "1", "--set", "training.validation_steps=40",
+          "--set", "env.stall_window=null", "--set", "env.flip_threshold=null")
+    doc = json.loads(coevo("evaluate", "--archive", str(run), "--terrain", "flat", "--json").stdout)
+    assert doc["steps"] == 40 and doc["groups"]["terrains"]["scores"][0]["steps"] == [40]
+    assert json.loads(coevo("evaluate", "--archive", str(run), "--terrain", "flat", "--steps", "7", "--json").stdout)["steps"] == 7
+    coevo("compare", str(run), "--suite", "test", "--json")
+    cached = json.loads((run / "evaluation-test.json").read_text())  # compare replays the same length
+    assert cached["key"]["episode_steps"] == 40
+
+
 def test_evaluate_gives_the_reference_episodes_whatever_the_threads(tiny_run: Path):
     """coevo evaluate runs on the batched evaluator: its returns are the Gymnasium
     environment's (rollout) for the entry, seeds and settings, with 1 or 2 threads."""

@@ -49,7 +49,7 @@ def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, 
     for suite in suites:
         terrains = suite_terrains(suite)
         scores = evaluate_terrains(
-            chosen, terrains if evaluate else [], env_kwargs=cfg.env.env_kwargs(), episode_steps=steps or cfg.env.episode_steps,
+            chosen, terrains if evaluate else [], env_kwargs=cfg.env.env_kwargs(), episode_steps=steps or cfg.validation_episode_steps,
             seeds=seeds, workers=workers, cache_path=rdir / CACHE_NAME.format(suite=suite),
         )
         have = [TerrainScore(t, scores[t]["returns"], scores[t]["score"], scores[t]["distances"], scores[t]["steps"],
@@ -64,7 +64,7 @@ def compare(
     suite: list[str] = typer.Option([], "--suite", help="train (interpolation) and/or test (extrapolation); default both."),
     entry: str = typer.Option("last", "--entry", help="Which archive entry of each run: last (the generalist), best, or N."),
     episodes: int = typer.Option(1, "--episodes", "-n", help="Episodes per environment."),
-    steps: int = typer.Option(0, "--steps", help="Control steps per episode (0: each run's env.episode_steps; the study's yardstick is 1000)."),
+    steps: int = typer.Option(0, "--steps", help="Control steps per episode (0: each run's validation episode length; the study's yardstick is 1000)."),
     workers: int = typer.Option(0, "--workers", "-w", help="Worker processes of the batched evaluator (0: one per core). Results do not depend on it."),
     no_evaluate: bool = typer.Option(False, "--no-evaluate", help="Only use cached evaluations."),
     as_json: bool = typer.Option(False, "--json", help="One JSON document."),

@@ -16,7 +16,7 @@ def evaluate(
     suite: list[str] = typer.Option([], "--suite", help="Built-in suite: train (interpolation), test (extrapolation). Repeatable."),
     terrain: list[str] = typer.Option([], "--terrain", "-t", help="A terrain spec, e.g. rough:block_size=2,floor_height=0.4. Repeatable."),
     episodes: int = typer.Option(1, "--episodes", "-n", help="Episodes per environment (different reset seeds)."),
-    steps: int = typer.Option(0, "--steps", help="Control steps per episode (0: the run's env.episode_steps; the study's yardstick is 1000)."),
+    steps: int = typer.Option(0, "--steps", help="Control steps per episode (0: the run's validation episode length; the study's yardstick is 1000)."),
     workers: int = typer.Option(0, "--workers", "-w", help="Worker processes of the batched evaluator (0: one per core). Results do not depend on it."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON document instead of tables."),
 ) -> None:
@@ -55,7 +55,7 @@ def evaluate(
             results = {
                 g: score_entry(
                     chosen.morphology, chosen.weights, ts, env_kwargs=cfg.env.env_kwargs(),
-                    episode_steps=steps or cfg.env.episode_steps, seeds=seeds, penalty=chosen.penalty, evaluator=ev,
+                    episode_steps=steps or cfg.validation_episode_steps, seeds=seeds, penalty=chosen.penalty, evaluator=ev,
                 )
                 for g, ts in groups.items()
             }
@@ -71,7 +71,7 @@ def evaluate(
         "entry": {"index": chosen.index, "generation": chosen.generation, "score": chosen.score, "phase": chosen.phase,
                   "morphology": dict(zip(names, map(float, chosen.morphology)))},
         "episodes": episodes,
-        "steps": steps or cfg.env.episode_steps,
+        "steps": steps or cfg.validation_episode_steps,
         "groups": {g: {"summary": summary[g], "scores": [s.to_json() for s in r]} for g, r in results.items()},
     }
     if "train" in summary and "test" in summary:

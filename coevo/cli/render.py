@@ -20,7 +20,7 @@ def render(
     suite: Optional[str] = typer.Option(None, "--suite", help="A grid of a suite's terrains (train, test, ...), evenly spread over it when the grid holds fewer."),
     grid: Optional[str] = typer.Option(None, "--grid", help="COLSxROWS tiles side by side, e.g. 3x3 (default: 3x3 with --suite, else what fits the --terrain's)."),
     out: Path = typer.Option(..., "--out", "-o", help="The video file: .mp4 (H.264) or .gif (short clips)."),
-    steps: Optional[int] = typer.Option(None, "--steps", help="Episode length, control steps (default: the run's episode_steps; the study's yardstick is 1000)."),
+    steps: Optional[int] = typer.Option(None, "--steps", help="Episode length, control steps (default: the run's validation episode length; the study's yardstick is 1000)."),
     seconds: Optional[float] = typer.Option(None, "--seconds", help="Video length, s (default: the whole episode, the longest one in a grid)."),
     width: Optional[int] = typer.Option(None, "--width", help="Frame width, pixels (default 640; a grid: 320 per tile)."),
     height: Optional[int] = typer.Option(None, "--height", help="Frame height, pixels (default 480; a grid: 240 per tile)."),
@@ -67,7 +67,7 @@ def render(
         chosen, cfg = run.entry, run.config
         data = [make_terrain(t) for t in specs]
         episode_seed = episode_seeds(cfg.seed, 1)[0] if seed is None else int(seed)
-        kwargs = dict(seed=episode_seed, env_kwargs=cfg.env.env_kwargs(), max_steps=steps or cfg.env.episode_steps,
+        kwargs = dict(seed=episode_seed, env_kwargs=cfg.env.env_kwargs(), max_steps=steps or cfg.validation_episode_steps,
                       seconds=seconds, width=width, height=height, fast=fast)
         try:
             if layout is not None:

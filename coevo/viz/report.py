@@ -186,12 +186,12 @@ def build_report(
         seeds = episode_seeds(cfg.seed, episodes)
         cache_path = out / CACHE_FILE
         key = cache_key(entry_digest(chosen.morphology, chosen.weights, chosen.penalty),
-                        cfg.env.env_kwargs(), cfg.env.episode_steps, seeds)
+                        cfg.env.env_kwargs(), cfg.validation_episode_steps, seeds)
         before = load_cache(cache_path, key)
         done = before
         if evaluate:
             todo = spread([t for t in missing if t not in before], max_envs)
-            done = evaluate_terrains(chosen, todo, env_kwargs=cfg.env.env_kwargs(), episode_steps=cfg.env.episode_steps,
+            done = evaluate_terrains(chosen, todo, env_kwargs=cfg.env.env_kwargs(), episode_steps=cfg.validation_episode_steps,
                                      seeds=seeds, workers=workers, cache_path=cache_path, progress=progress)
             done = {**before, **done}
             rep.evaluated = len(set(done) - set(before))
@@ -276,7 +276,7 @@ def _pictures_of_grid(rep: Report, chosen: Any, cfg: Any, still: bool, video: bo
     from coevo.viz import gl, grid
 
     terrains = [make_terrain(t) for t in spread(suite_terrains(GRID_SUITE), GRID[0] * GRID[1])]
-    kwargs = dict(seed=episode_seeds(cfg.seed, 1)[0], env_kwargs=cfg.env.env_kwargs(), max_steps=cfg.env.episode_steps)
+    kwargs = dict(seed=episode_seeds(cfg.seed, 1)[0], env_kwargs=cfg.env.env_kwargs(), max_steps=cfg.validation_episode_steps)
     recorded = None
     if video:
         try:

@@ -79,7 +79,9 @@ def markdown(run_dir, cfg, records, arch, names, chosen, rep: Report, train_terr
         f"| optimizer | {opt.kind}" + (f", popsize {getattr(opt, 'popsize')}" if getattr(opt, "popsize", None) else "") + " |",
         f"| encoder / constraints | {cfg.encoder.kind} / {cfg.constraints.kind} |",
         f"| training environments | {len(train_terrains)} ({cfg.training.schedule} schedule) |",
-        f"| episode | {cfg.env.episode_steps} control steps |",
+        f"| episode | {cfg.env.episode_steps} control steps"
+        + (f" (validation and the evaluations here: {cfg.validation_episode_steps})" if cfg.validation_episode_steps != cfg.env.episode_steps else "")
+        + " |",
         "",
     ]
     lines += ["## Fitness", "",
@@ -108,7 +110,7 @@ def markdown(run_dir, cfg, records, arch, names, chosen, rep: Report, train_terr
             lines += ["## At a glance", ""]
             if "grid" in rep.figures:
                 lines += [f"![the generalist on nine test terrains]({FIGURES['grid']})", "",
-                          f"The generalist at the end of one {cfg.env.episode_steps}-step episode on nine test-suite "
+                          f"The generalist at the end of one {cfg.validation_episode_steps}-step episode on nine test-suite "
                           "terrains, evenly spread over the suite (`coevo evaluate`'s first seed): each tile says the "
                           "distance walked and how the episode ended.", ""]
             if rep.video is not None:
