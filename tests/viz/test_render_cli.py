@@ -22,7 +22,7 @@ def _episode_steps(run, terrain: str, seed: int) -> int:
     e = arch.select("last")
     cfg = load_config(base=read_config_file(run_dir / "config.yaml"))
     return rollout(e.morphology, e.weights, terrain, seed=seed, env_kwargs=cfg.env.env_kwargs(),
-                   max_steps=cfg.env.episode_steps).steps
+                   max_steps=cfg.validation_episode_steps).steps
 
 
 def _seed() -> int:
