@@ -2,6 +2,7 @@
 
     python benchmarks/runs.py [--setting quickstart study walker] [--generations 40 20 40]
                               [--workers 1 2] [--reps 2] [--backend batch] [--no-phases]
+                              [--set KEY=VALUE ...]
                               [--code before=/path/to/old/python --code after=/path/to/new/python]
 
 Each repetition runs every setting once per worker count, alternated (1, 2, 1, 2,
@@ -12,6 +13,9 @@ Each repetition runs every setting once per worker count, alternated (1, 2, 1, 2
 - ``study``: ``benchmarks/study-validating.toml`` (the study's settings, validating
   every 10 generations from generation 0 on its 49 environments);
 - ``walker``: ``examples/walker.toml`` (no control-step limit).
+
+``--set KEY=VALUE`` (repeatable) is passed to every run, to see how a change of
+settings (say ``training.envs_per_generation=2``) scales.
 
 For each it prints the generation time (the sum of metrics.jsonl's ``wall_s``:
 the run loop, without start-up) and the whole command's wall time, as medians,
@@ -63,10 +67,11 @@ def run_digest(run: Path) -> str:
     return h.hexdigest()[:16]
 
 
-def one_run(setting: str, generations: int, workers: int, backend: str, tmp: Path, python: str = sys.executable) -> dict:
+def one_run(setting: str, generations: int, workers: int, backend: str, tmp: Path, python: str = sys.executable,
+            sets: list[str] = ()) -> dict:
     out = tmp / f"{setting}-w{workers}-{time.monotonic_ns()}"
-    cmd = [python, "-m", "coevo.cli", "train", *SETTINGS[setting], "--set", f"budget.generations={generations}", "--out", str(out),
-           "--workers", str(workers), "--backend", backend, "-q"]
+    cmd = [python, "-m", "coevo.cli", "train", *SETTINGS[setting], *[a for o in sets for a in ("--set", o)],
+           "--set", f"budget.generations={generations}", "--out", str(out), "--workers", str(workers), "--backend", backend, "-q"]
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     wall = time.perf_counter() - t0
@@ -83,7 +88,7 @@ def scaling(args) -> None:
             for setting, gens in zip(args.setting, args.generations):
                 for code, python in codes.items():
                     for w in args.workers:
-                        r = one_run(setting, gens, w, args.backend, Path(tmp), python)
+                        r = one_run(setting, gens, w, args.backend, Path(tmp), python, args.set)
                         rows.setdefault((code, setting, w), []).append(r)
                         print(f"  rep {rep} {code} {setting} workers={w}: {r['gen_s']:.1f} s of generations, "
                               f"{r['wall']:.1f} s in all", file=sys.stderr, flush=True)
@@ -120,7 +125,7 @@ def phases(args) -> None:
     print("|---|---:|---:|---:|---:|---:|---:|---|")
     for setting, gens in zip(args.setting, args.generations):
         for w in args.workers:
-            over = [f"budget.generations={gens}"]
+            over = [*args.set, f"budget.generations={gens}"]
             sa = SETTINGS[setting]
             if "--config" in sa:
                 over += [sa[i + 1] for i, a in enumerate(sa) if a == "--set"]
@@ -166,6 +171,7 @@ def main() -> None:
     ap.add_argument("--code", action="append", default=[],
                     help="NAME=PYTHON: also alternate the runs over other installs of coevo (e.g. before and after a "
                          "change); the first is the reference")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a config override for every run")
     ap.add_argument("--no-phases", action="store_true")
     ap.add_argument("--phases-only", action="store_true")
     args = ap.parse_args()
