@@ -23,8 +23,12 @@ class Batch:
     shape: tuple[int, int]
 
     def gather(self, results: list) -> "Episodes":
-        """The ``Episodes`` of ``results`` (one per job, in job order)."""
-        out = Episodes(np.zeros(self.shape), np.full(self.shape, np.nan), len(self.jobs), 0, list(results))
+        """The ``Episodes`` of ``results`` (one per job, in job order); their ``results``
+        individual by individual, whatever the job order (the observation statistics
+        take them in that order)."""
+        order = sorted(range(len(results)), key=self.where.__getitem__)
+        out = Episodes(np.zeros(self.shape), np.full(self.shape, np.nan), len(self.jobs), 0,
+                       [results[t] for t in order])
         for (i, j), r in zip(self.where, results):
             out.returns[i, j] = r.total_return if math.isfinite(r.total_return) else -np.inf
             out.distances[i, j] = r.distance if r.steps else np.nan

@@ -146,10 +146,13 @@ class Trainer:
 
     def _jobs(self, weights: np.ndarray, morph: np.ndarray, simulate: np.ndarray,
               terrain_seeds: list[tuple[str, int]], steps: int) -> Batch:
-        """The simulated individuals' ``steps``-step episodes on each ``(terrain, seed)``."""
+        """The simulated individuals' ``steps``-step episodes on each ``(terrain, seed)``,
+        environment by environment: a pool deals jobs out round-robin, so each worker
+        gets a share of every environment (individual by individual, with k
+        environments on k workers, worker j would get environment j's episodes alone)."""
         jobs, where = [], []
-        for i in np.flatnonzero(simulate):
-            for j, (terrain, seed) in enumerate(terrain_seeds):
+        for j, (terrain, seed) in enumerate(terrain_seeds):
+            for i in np.flatnonzero(simulate):
                 jobs.append(Job(morph[i], weights[i], terrain, seed, self.env_kwargs, steps))
                 where.append((i, j))
         return Batch(jobs, where, (len(weights), len(terrain_seeds)))

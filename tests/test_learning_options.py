@@ -120,6 +120,25 @@ def test_a_normalised_run_resumes_bit_for_bit(tmp_path: Path):
         assert np.array_equal(whole[2][k], resumed[2][k]), k
 
 
+def test_k_environments_are_dealt_so_every_worker_gets_each(tmp_path: Path):
+    # a pool deals job t to worker t mod workers: individual by individual, worker j of
+    # k = 2 would run environment j's episodes alone (unbalanced: flat and rough differ)
+    cfg = load_config(base=BASE, overrides=["training.envs_per_generation=2"])
+    tr = Trainer(cfg, tmp_path, workers=1)
+    tr.start()
+    batch = tr.plan(0, 0).train
+    assert len({j.terrain for j in batch.jobs}) == 2
+    for w in range(2):
+        share = batch.jobs[w::2]
+        assert {j.terrain for j in share} == {j.terrain for j in batch.jobs}, w
+    # the gathered results are individual by individual whatever the job order
+    # (the observation statistics take them in that order)
+    res = [type("R", (), {"total_return": float(t), "distance": 0.0, "steps": 1})() for t in range(len(batch.jobs))]
+    got = batch.gather(res)
+    assert [batch.where[int(r.total_return)] for r in got.results] == sorted(batch.where)
+    assert all(got.returns[i, j] == t for t, (i, j) in enumerate(batch.where))
+
+
 def test_normalisation_changes_the_run_and_off_is_the_raw_controller(tmp_path: Path):
     on = run(tmp_path / "on")
     off = run(tmp_path / "off", "obs_norm.enabled=false")
