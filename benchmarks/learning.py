@@ -7,7 +7,7 @@
 Each (recipe, seed) is a normal ``coevo train`` run (``--workers 1``, ``--parallel``
 of them at once) with ``budget.env_steps`` set to the recipe's budget (``NAME=CONFIG@STEPS``, else
 ``--budget``) and no generation limit, in ``OUT/<recipe>-s<seed>``; a run already there is resumed, a finished one
-kept. Then, at each milestone, the generalist the run had at that many control
+kept, and a finished run's committed files (no checkpoint) are measured as they are. Then, at each milestone, the generalist the run had at that many control
 steps (the last archive entry added by then) is replayed on the 36 test terrains
 for ``--steps`` (1000: the study's yardstick) control steps with the run's env
 settings (``coevo evaluate --suite test``), and the median distance over the
@@ -34,6 +34,8 @@ COEVO = [sys.executable, "-m", "coevo.cli"]
 
 def train(recipe: str, config: str, seed: int, budget: int, out: Path) -> Path:
     run = out / f"{recipe}-s{seed}"
+    if not (run / "checkpoint.npz").is_file() and reached(run) >= budget:
+        return run  # a finished run's committed files (no checkpoint): measured as they are
     if (run / "checkpoint.npz").is_file():  # continue it, to a larger budget if asked
         cmd = [*COEVO, "train", "--resume", str(run), "--set", f"budget.env_steps={budget}", "--workers", "1"]
     else:
@@ -41,6 +43,19 @@ def train(recipe: str, config: str, seed: int, budget: int, out: Path) -> Path:
                "--set", "budget.generations=null", "--out", str(run), "--workers", "1"]
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     return run
+
+
+def reached(run: Path) -> int:
+    """Control steps a run has spent (0: no run there)."""
+    if not (run / "metrics.jsonl").is_file():
+        return 0
+    lines = (run / "metrics.jsonl").read_text().splitlines()
+    return json.loads(lines[-1])["total_env_steps"] if lines else 0
+
+
+def minutes(run: Path) -> float:
+    """Wall-clock minutes the run's generations took (resumes included, start-up not)."""
+    return sum(json.loads(line)["wall_s"] for line in (run / "metrics.jsonl").read_text().splitlines()) / 60
 
 
 def entry_at(run: Path, steps: float) -> int | None:
@@ -89,6 +104,7 @@ def main() -> None:
             k = entry_at(run, m) if m <= budgets[name] else None
             row = distance(run, k, args.steps) if k is not None else {"median_distance": float("nan")}
             table.setdefault(name, {}).setdefault(f"{m:g}", {})[str(seed)] = {"entry": k, **row}
+        table[name].setdefault("minutes", {})[str(seed)] = round(minutes(run), 1)
     (args.out / "learning.json").write_text(json.dumps({"budgets": budgets, "steps": args.steps, "recipes": recipes,
                                                         "results": table}, indent=1, allow_nan=True))
     print(f"median distance on the 36 test terrains, {args.steps}-step episodes (m): per seed; median over seeds")
@@ -99,6 +115,7 @@ def main() -> None:
             d = [by_m[f"{m:g}"][str(s)]["median_distance"] for s in args.seeds]
             cells.append(f"{' / '.join(f'{x:.1f}' for x in d)} ({np.nanmedian(d):.1f})".rjust(26))
         print(name.ljust(14) + "".join(cells))
+        print("  minutes per run: " + " / ".join(f"{by_m['minutes'][str(s)]:.0f}" for s in args.seeds))
     plot(table, args)
 
 

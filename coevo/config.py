@@ -205,17 +205,21 @@ def _first(union: Any) -> type:
 
 QUICKSTART: dict[str, Any] = {
     "seed": 0,
-    "budget": {"generations": 120},
-    "optimizer": {"kind": "xnes", "sigma0": 0.05},
+    "budget": {"env_steps": 1_500_000},  # ~150-250 generations: the default 5000 never binds
+    "optimizer": {"kind": "snes", "sigma0": 0.05, "mirrored": True},
     "constraints": {"kind": "repair"},
-    "env": {"episode_steps": 250, "stall_window": 100},
-    "training": {"terrains": ["flat", "rough:block_size=4,floor_height=0.2"], "validate_from": 0},
+    "env": {"episode_steps": 500, "stall_window": 100, "ctrl_cost_weight": 0.1},
+    "training": {"suite": "train", "validate_from": 0, "validate_every": 10, "validation_steps": 1000},
+    "obs_norm": {"enabled": True},
 }
-"""``coevo train`` with no config: a two-minute run on flat and gentle rough ground.
+"""``coevo train`` with no config: the walker recipe (``examples/walker.toml``) for
+1.5 × 10⁶ control steps, about six minutes on 2 cores.
 
-It differs from the study's settings where two minutes demand it: 120 generations,
-250-step episodes (stall window 100), two environments, σ0 = 0.05 and ``repair``
-(every body is simulated, so no evaluation is spent on out-of-bounds ones)."""
+It trains on the 49-environment train suite and differs from the study's settings as
+the recipe does (docs/learning.md says what each ingredient does): SNES with mirrored
+samples, observation normalisation, control cost 0.1, ``repair``, 500-step training
+episodes (stall window 100), validation every 10 generations from the start on
+1000-step episodes."""
 
 
 # --------------------------------------------------------------------------- loading

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shlex
 import time
 from datetime import datetime
 from pathlib import Path
@@ -33,7 +34,7 @@ def train(
     track: list[str] = typer.Option([], "--track", help="Also send each generation's metrics to a tracker: tensorboard, mlflow (repeatable)."),
     track_uri: Optional[str] = typer.Option(None, "--track-uri", help="Where the tracker writes (tensorboard: a log directory; mlflow: a tracking URI); default: under the run."),
 ) -> None:
-    """Co-evolve body and brain; with no --config, a two-minute quickstart."""
+    """Co-evolve body and brain; with no --config, the quickstart (about six minutes on 2 cores)."""
     require_mujoco()
     if not 0 <= workers <= MAX_WORKERS:
         raise fail(f"--workers must be 0 (one per core) or 1..{MAX_WORKERS} (got {workers})")
@@ -207,9 +208,25 @@ def _summary(trainer, reason: str) -> None:
         e = trainer.archive.entries[-1]
         c.print(f"generalist: archive entry {e.index} from generation {e.generation}, score g = {e.score:.2f} "
                 f"over {len(e.scores)} environment(s)")
+        c.print(_walked(e, trainer.config.validation_episode_steps))
+        run = shlex.quote(str(trainer.run_dir))
+        c.print(f"test it on the 36 unseen terrains: coevo evaluate --archive {run} --suite test")
+        c.print(f"watch it: coevo render --archive {run} --suite test --grid 3x3 --seconds 20 --fast --out grid.mp4")
     elif st.generation <= trainer.config.training.validate_from:
         c.print(f"the archive is empty: validation starts at generation {trainer.config.training.validate_from}")
     else:
         c.print("the archive is empty: no validated individual had a finite score "
                 "(each failed to build, blew up or was not simulated)")
     c.print(f"run directory: {trainer.run_dir}")
+
+
+def _walked(entry, steps: int) -> str:
+    """How far the generalist walked in its validation episodes (median over V, m)."""
+    import numpy as np
+
+    d = np.array([v for v in entry.distances.values() if np.isfinite(v)])
+    if d.size == 0:
+        return "it walked nowhere: none of its validation episodes was simulated"
+    n = len(entry.distances)
+    return (f"it walks a median of {np.median(d):.1f} m on its {n} validation terrain(s) "
+            f"({steps}-step episodes; >= 10 m on {np.mean(d >= 10):.0%} of them)")
