@@ -2,6 +2,10 @@
 
 Importing ``coevo`` registers the Gymnasium environment ``coevo/TerrainAnt-v0``
 (lazily, by a ``"module:Class"`` entry point, so nothing heavy is imported here).
+
+The library's entry points are here, imported on first use (``docs/api.md``):
+``coevo.load_walker(path, entry="last")`` -> a `coevo.walker.Walker` (``rollout``,
+``make_env``, ``act``) and ``coevo.train(config, out=..., workers=...)``.
 """
 
 __version__ = "0.1.0"
@@ -22,3 +26,21 @@ def _register_envs() -> None:
 
 
 _register_envs()
+
+_LAZY = {"load_walker": "coevo.walker", "Walker": "coevo.walker", "Episode": "coevo.walker", "train": "coevo.api"}
+"""Top-level names and the module each comes from, imported when first used."""
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'coevo' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_LAZY])
+
+
+__all__ = ["__version__", *_LAZY]
