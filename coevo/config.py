@@ -23,13 +23,51 @@ from coevo.encoders import ENCODERS
 from coevo.errors import ArgumentError
 from coevo.morphology import MorphologyBounds
 from coevo.normalisation import ObsNormConfig
+from coevo.plugins import load_plugins
 from coevo.schedules import SCHEDULES
 from coevo.strategies import OPTIMIZERS, XNESConfig
 
-# each family's members, as the registries hold them when this module is imported
+load_plugins()  # installed plugins register their members before a config is parsed (coevo.plugins)
+
+# each family's union of member configs, derived by its registry (the one place);
+# a member registered after this import joins them (_rebuild_member_fields)
 OptimizerConfig = OPTIMIZERS.config_union()
 EncoderConfig = ENCODERS.config_union()
 ConstraintConfig = CONSTRAINTS.config_union()
+
+
+def _member_fields() -> list[tuple[Any, str, Any]]:
+    """``(model, field, annotation)`` of every config field that picks a family member."""
+    return [(TrainingConfig, "schedule", SCHEDULES.literal()),
+            (RunConfig, "optimizer", OPTIMIZERS.config_union()),
+            (RunConfig, "encoder", ENCODERS.config_union()),
+            (RunConfig, "constraints", CONSTRAINTS.config_union())]
+
+
+def _rebuild_member_fields() -> None:
+    """After a registration made once this module is imported (a plugin imported
+    late, a member registered in a script), the member fields take the registries'
+    unions and the models are rebuilt, so registration order does not matter."""
+    if "RunConfig" not in globals():
+        return  # a registration while this module is imported: the models are made below
+    import copy
+    import typing
+
+    for model, name, annotation in _member_fields():
+        fields = model.__dict__.get("__pydantic_fields__") or model.model_fields
+        field = copy.copy(fields[name])
+        args = typing.get_args(annotation) if typing.get_origin(annotation) is typing.Annotated else ()
+        field.annotation = args[0] if args else annotation  # the discriminator stays on the field
+        fields[name] = field
+    TrainingConfig.model_rebuild(force=True)
+    RunConfig.model_rebuild(force=True)
+    for section, members in _STRATEGY_SECTIONS.items():
+        members.update(_union_members(RunConfig.model_fields[section].annotation))
+        _UNION_TAGS.update(members)
+
+
+for _registry in (OPTIMIZERS, ENCODERS, CONSTRAINTS, SCHEDULES):
+    _registry.on_register(_rebuild_member_fields)
 
 
 class _Model(BaseModel):

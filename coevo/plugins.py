@@ -114,3 +114,44 @@ def check_run_plugins(run_dir: Any, what: str = "") -> None:
             f"({'package ' + str(pkg) + ' ' + str(p.get('version')) if pkg else 'module ' + str(p.get('module'))})"
             f", which is not installed{more}" + (f": pip install {pkg}" if pkg else "")
         )
+
+
+def of_config(doc: dict[str, Any]) -> list[Plugin]:
+    """The installed plugins that own a member a run config names (``doc``: the
+    config as a mapping, e.g. ``config.yaml``): its optimizer, encoder, constraint
+    handler, schedule, and the kinds of its training and validation terrains and
+    suites. Names no registry holds are left out (validation reports them)."""
+    from coevo.constraints import CONSTRAINTS
+    from coevo.encoders import ENCODERS
+    from coevo.registry import UnknownNameError
+    from coevo.schedules import SCHEDULES
+    from coevo.strategies import OPTIMIZERS
+    from coevo.terrains import SUITES, TERRAINS
+
+    def section(name: str) -> dict[str, Any]:
+        value = doc.get(name)
+        return value if isinstance(value, dict) else {}
+
+    training = section("training")
+    named = [(OPTIMIZERS, section("optimizer").get("kind")), (ENCODERS, section("encoder").get("kind")),
+             (CONSTRAINTS, section("constraints").get("kind")), (SCHEDULES, training.get("schedule"))]
+    for key in ("suite", "validation_suite"):
+        named.append((SUITES, training.get(key)))
+        if isinstance(training.get(key), str) and training[key] in SUITES:
+            named += [(TERRAINS, c.kind) for c in SUITES.get(training[key])]
+    for key in ("terrains", "validation_terrains"):
+        for spec in training.get(key) or []:
+            named.append((TERRAINS, spec.split(":")[0].strip() if isinstance(spec, str) else None))
+    plugins = installed()
+    out: dict[str, Plugin] = {}
+    for registry, name in named:
+        if not isinstance(name, str):
+            continue
+        try:
+            module = registry.entry(name).module
+        except UnknownNameError:
+            continue
+        p = plugin_of(module, plugins)
+        if p is not None:
+            out.setdefault(p.name, p)
+    return [out[k] for k in sorted(out)]

@@ -1,13 +1,22 @@
 """One generic registry, used by every family (terrains, encoders, constraint
 handlers, optimizers, schedules).
 
-A registry maps a name to a member (a class, a factory function or data) and a
-one-line description. A duplicate name is an error; an unknown name lists the
-known ones.
+A registry maps a name to a member (a class, a factory function or data), a
+one-line description and the member's pydantic config (``kind`` literal). A
+duplicate name is an error; an unknown name lists the known ones. Every family is
+built the same way: ``FAMILY.build(spec, *args)`` takes a config, a mapping with
+``kind`` or a registered name, validates it against the members registered now
+(``FAMILY.config``) and calls the family's ``make(member, config, *args)``.
+
+Members may live in other packages (``coevo.plugins``): a name the registry does
+not hold loads the installed plugins once before it is reported unknown, and
+whatever is told of registrations (``on_register``: the run config rebuilds its
+unions) hears of those made after it was imported.
 """
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 from typing import Annotated, Any, Callable, Generic, Iterator, Literal, TypeVar, Union
 
@@ -27,6 +36,17 @@ class Entry(Generic[T]):
     member: T
     description: str
     config: Any = None  # the member's config model, where the member does not carry it as ``Config``
+    module: str | None = None  # the module that registered it (a plugin's, or coevo's own)
+
+    @property
+    def config_model(self) -> Any:
+        """The member's config model (registered with it, else its ``Config``; None: none)."""
+        return self.config if self.config is not None else getattr(self.member, "Config", None)
+
+
+def _call(member: Any, config: Any, *args: Any, **kwargs: Any) -> Any:
+    """The default way to build a member: ``member(config, *args, **kwargs)``."""
+    return member(config, *args, **kwargs)
 
 
 class Registry(Generic[T]):
@@ -39,17 +59,26 @@ class Registry(Generic[T]):
     1
     """
 
-    def __init__(self, family: str) -> None:
+    def __init__(self, family: str, make: Callable[..., Any] = _call) -> None:
         self.family = family
         self._entries: dict[str, Entry[T]] = {}
+        self._make = make
+        self._listeners: list[Callable[[], None]] = []
+        self._adapters: dict[tuple[str, ...], Any] = {}
 
     def register(self, name: str, member: T, description: str, config: Any = None) -> T:
         if name in self._entries:
             raise ValueError(f"{self.family} {name!r} is already registered")
         if not description or "\n" in description:
             raise ValueError(f"{self.family} {name!r} needs a one-line description")
-        self._entries[name] = Entry(name, member, description, config)
+        self._entries[name] = Entry(name, member, description, config, _registering_module())
+        for listener in list(self._listeners):
+            listener()
         return member
+
+    def on_register(self, listener: Callable[[], None]) -> None:
+        """Call ``listener()`` after every later registration (e.g. to rebuild a union)."""
+        self._listeners.append(listener)
 
     def __call__(self, name: str, description: str):
         """Decorator form: ``@REGISTRY("name", "one line")``."""
@@ -60,9 +89,18 @@ class Registry(Generic[T]):
         return deco
 
     def get(self, name: str) -> T:
+        return self.entry(name).member
+
+    def entry(self, name: str) -> Entry[T]:
+        """The entry of ``name``; a name not held loads the plugins, then is an
+        ``UnknownNameError`` listing the known names."""
+        if name not in self._entries and isinstance(name, str):
+            from coevo.plugins import load_plugins
+
+            load_plugins()
         try:
-            return self._entries[name].member
-        except KeyError:
+            return self._entries[name]
+        except (KeyError, TypeError):
             known = ", ".join(sorted(self._entries)) or "(none)"
             raise UnknownNameError(
                 f"unknown {self.family} {name!r}; known: {known}"
@@ -87,27 +125,55 @@ class Registry(Generic[T]):
     def __len__(self) -> int:
         return len(self._entries)
 
-    def config_union(self, config_of: Callable[[T], Any] = lambda member: member.Config) -> Any:
+    def config_union(self) -> Any:
         """The discriminated union (on ``kind``) of the members' config models, in
-        registration order: what a run config holds, derived here so a new member
-        is one module plus one registration."""
+        registration order: what a run config holds, derived here (the one place)
+        so a new member is one module plus one registration."""
         from pydantic import Field
 
-        models = tuple(e.config or config_of(e.member) for e in self._entries.values())
+        models = tuple(e.config_model for e in self._entries.values())
         return Annotated[Union[models], Field(discriminator="kind")]
+
+    def adapter(self) -> Any:
+        """A pydantic ``TypeAdapter`` of `config_union` as the registry holds it now."""
+        key = tuple(self._entries)
+        if key not in self._adapters:
+            from pydantic import TypeAdapter
+
+            self._adapters[key] = TypeAdapter(self.config_union())
+        return self._adapters[key]
+
+    def config(self, spec: Any) -> Any:
+        """A member's pydantic config from ``spec``: a config model (as is), a
+        registered name (that member's config with its defaults) or a mapping with
+        ``kind`` (validated against the members registered now)."""
+        if isinstance(spec, str):
+            model = self.entry(spec).config_model
+            return spec if model is None else model()
+        if hasattr(type(spec), "model_fields"):  # a pydantic model
+            return spec
+        spec = dict(spec)
+        if isinstance(spec.get("kind"), str):
+            self.entry(spec["kind"])  # an unknown kind: plugins loaded, else the known ones listed
+        return self.adapter().validate_python(spec)
+
+    def build(self, spec: Any, *args: Any, **kwargs: Any) -> Any:
+        """The member ``spec`` (`config`'s argument) describes, built by the family's
+        ``make(member, config, *args, **kwargs)`` (a member without a config model is
+        returned as is: a schedule)."""
+        config = self.config(spec)
+        if isinstance(config, str):
+            return self.get(config)
+        return self._make(self.get(config.kind), config, *args, **kwargs)
 
     def literal(self) -> Any:
         """``Literal`` of the registered names (for a config field that picks one)."""
         return Literal[tuple(self._entries)]
 
 
-def member_config(registry: Registry, adapter: Any, spec: Any) -> Any:
-    """A family member's pydantic config from ``spec``: a config model (as is), a
-    registered name (that member's ``Config()``, its defaults) or a mapping with
-    ``kind`` (validated by ``adapter``, the family's discriminated-union TypeAdapter).
-    Each family's ``*_config`` function is this with its registry and adapter."""
-    if isinstance(spec, str):
-        return registry.get(spec).Config()
-    if hasattr(type(spec), "model_fields"):  # a pydantic model
-        return spec
-    return adapter.validate_python(dict(spec))
+def _registering_module() -> str | None:
+    """The module whose code called ``register`` (past this module's frames)."""
+    frame = sys._getframe(1)
+    while frame is not None and frame.f_globals.get("__name__") == __name__:
+        frame = frame.f_back
+    return frame.f_globals.get("__name__") if frame is not None else None

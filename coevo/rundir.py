@@ -10,7 +10,8 @@ over what is not a run, and a record of what made it.
 - `provenance`: what made a run (coevo and its git commit when run from a
   checkout, Python, the packages whose releases change results, the CPU, the
   command line, the start time); `record_provenance` appends one record per start
-  or resume to ``<run>/provenance.json``; `version_changes` compares a run's
+  or resume to ``<run>/provenance.json``, with the plugins its config uses
+  (`run_plugins`; `load_run_config` refuses a run whose plugin is missing); `version_changes` compares a run's
   first record with this process.
 - `clean_stale_temp_files`: temp files of atomic writes cut by a kill.
 - `load_run_config`, `load_run`: a finished or running run's config and an entry
@@ -93,9 +94,12 @@ def load_run_config(run_dir: Path, overrides: list[str] | None = None, what: str
     e.g. a CLI flag) starts the error (a ConfigError) when it is not a run."""
     from coevo.config import ConfigError, load_config, read_config_file
 
+    from coevo.plugins import check_run_plugins
+
     cfg_path = Path(run_dir) / CONFIG_FILE
     if not cfg_path.is_file():
         raise ConfigError(f"{what + ' ' if what else ''}{run_dir}: not a run directory (no {CONFIG_FILE})")
+    check_run_plugins(run_dir, what)  # a plugin the run was made with and is missing: one line
     return load_config(base=read_config_file(cfg_path), overrides=overrides)
 
 
@@ -247,13 +251,25 @@ def read_provenance(run_dir: Path) -> list[dict[str, Any]]:
 
 
 def record_provenance(run_dir: Path, argv: list[str] | None = None) -> dict[str, Any]:
-    """Append this process's `provenance` to ``run_dir/provenance.json``; returns it."""
+    """Append this process's `provenance` to ``run_dir/provenance.json``, with the
+    plugins (``coevo.plugins``) owning a member its ``config.yaml`` names; returns it."""
     from coevo.archive import atomic_write_bytes
 
     rec = provenance(argv)
+    rec["plugins"] = [p.to_json() for p in run_plugins(run_dir)]
     records = read_provenance(run_dir) + [rec]
     atomic_write_bytes(Path(run_dir) / PROVENANCE_FILE, json.dumps(records, indent=1).encode())
     return rec
+
+
+def run_plugins(run_dir: Path) -> list:
+    """The installed plugins (``coevo.plugins.Plugin``) that own a member the run's
+    ``config.yaml`` names ([] without one)."""
+    from coevo.config import read_config_file
+    from coevo.plugins import of_config
+
+    path = Path(run_dir) / CONFIG_FILE
+    return of_config(read_config_file(path)) if path.is_file() else []
 
 
 def version_changes(run_dir: Path) -> dict[str, tuple[str | None, str | None]]:

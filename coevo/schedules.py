@@ -3,6 +3,8 @@
 A schedule is a pure function ``pick(generation, n_envs, *, seed, fixed_index) -> int``
 of the generation counted from the start of the current training phase (a phase
 restarts after each partition), so that a resumed run picks the same environments.
+A schedule has no options: ``SCHEDULES.build(name)`` (the families' one way) is the
+function, and ``training.schedule`` takes any registered name, a plugin's too.
 """
 
 from __future__ import annotations

@@ -26,16 +26,16 @@ is its pydantic model, the only source of its defaults):
   ``front + place / front_size``. ``score`` is the return if feasible, else -inf.
 
 Shared conventions (physical, violation, NaN returns, the one sign flip) are in
-:mod:`.base`. Build one with :func:`build_handler` from a config, a
-``{"kind": ...}`` mapping or a registered name; a run config holds a
-:data:`ConstraintConfig`.
+:mod:`.base`. Build one with ``CONSTRAINTS.build(spec)`` (or :func:`build_handler`)
+from a config, a ``{"kind": ...}`` mapping or a registered name; a run config holds
+a :data:`ConstraintConfig`, the union of the members registered now (a plugin's too).
 """
 
 from __future__ import annotations
 
 from typing import Any, Mapping
 
-from pydantic import BaseModel, TypeAdapter
+from pydantic import BaseModel
 
 from coevo.constraints.base import (
     ConstraintConfigBase,
@@ -48,28 +48,29 @@ from coevo.constraints.base import (
 from coevo.constraints.multiobjective import MultiObjectiveConfig, MultiObjectiveHandler
 from coevo.constraints.penalty import PenaltyConfig, PenaltyHandler, penalty_factor
 from coevo.constraints.repair import RepairConfig, RepairHandler
-from coevo.registry import Registry, member_config
+from coevo.registry import Registry
 
-CONSTRAINTS: Registry[type[ConstraintHandler]] = Registry("constraint handler")
+CONSTRAINTS: Registry[type[ConstraintHandler]] = Registry("constraint handler")  # make: Member(config)
 CONSTRAINTS.register("penalty", PenaltyHandler, "growing linear penalty on bound violation; non-physical bodies not simulated")
 CONSTRAINTS.register("repair", RepairHandler, "clip or reflect into the bounds before simulating, no penalty")
 CONSTRAINTS.register("multiobjective", MultiObjectiveHandler, "NSGA-II order of (return, violation) told to the optimizer")
 
-ConstraintConfig = CONSTRAINTS.config_union()
-"""The discriminated union a run config holds (``kind`` picks the member)."""
 
-_CONFIG_ADAPTER: TypeAdapter = TypeAdapter(ConstraintConfig)
+
+def __getattr__(name: str) -> Any:
+    if name == "ConstraintConfig":  # the discriminated union a run config holds, as registered now
+        return CONSTRAINTS.config_union()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def constraint_config(spec: BaseModel | Mapping[str, Any] | str) -> BaseModel:
     """A config model from a model, a mapping with ``kind``, or a registered name (defaults)."""
-    return member_config(CONSTRAINTS, _CONFIG_ADAPTER, spec)
+    return CONSTRAINTS.config(spec)
 
 
 def build_handler(spec: BaseModel | Mapping[str, Any] | str = "penalty") -> ConstraintHandler:
-    """The handler for ``spec``."""
-    config = constraint_config(spec)
-    return CONSTRAINTS.get(config.kind)(config)
+    """The handler for ``spec``: ``CONSTRAINTS.build(spec)``."""
+    return CONSTRAINTS.build(spec)
 
 
 __all__ = [

@@ -23,15 +23,16 @@ Every encoder has ``n_genes``, ``invertible``, ``lower``/``upper`` and
 :class:`~coevo.encoders.base.Encoder`. Layout, default bounds and the default Ant
 body are in :mod:`.base`.
 
-Build one with :func:`build_encoder` from a config, a ``{"kind": ...}`` mapping or
-a registered name; a run config holds an :data:`EncoderConfig`.
+Build one with ``ENCODERS.build(spec, lower, upper)`` (or :func:`build_encoder`)
+from a config, a ``{"kind": ...}`` mapping or a registered name; a run config holds
+an :data:`EncoderConfig`, the union of the members registered now (a plugin's too).
 """
 
 from __future__ import annotations
 
 from typing import Any, Mapping
 
-from pydantic import BaseModel, TypeAdapter
+from pydantic import BaseModel
 
 from coevo.encoders.base import (
     DEFAULT_ANT_BODY,
@@ -47,30 +48,31 @@ from coevo.encoders.base import (
 from coevo.encoders.cppn import CPPNConfig, CPPNEncoder
 from coevo.encoders.direct import DirectConfig, DirectEncoder
 from coevo.encoders.fixed import FixedConfig, FixedEncoder
-from coevo.registry import Registry, member_config
+from coevo.registry import Registry
 
-ENCODERS: Registry[type[Encoder]] = Registry("encoder")
+ENCODERS: Registry[type[Encoder]] = Registry("encoder")  # make: Member(config, lower, upper)
 ENCODERS.register("direct", DirectEncoder, "one gene per parameter, bounds mapped linearly onto [-0.1, 0.1]")
 ENCODERS.register("cppn", CPPNEncoder, "a fixed 62-weight CPPN draws each leg segment, always in bounds")
 ENCODERS.register("fixed", FixedEncoder, "no genes: the default Ant (or a configured body), controller only")
 
-EncoderConfig = ENCODERS.config_union()
-"""The discriminated union a run config holds (``kind`` picks the member)."""
 
-_CONFIG_ADAPTER: TypeAdapter = TypeAdapter(EncoderConfig)
+
+def __getattr__(name: str) -> Any:
+    if name == "EncoderConfig":  # the discriminated union a run config holds, as registered now
+        return ENCODERS.config_union()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def encoder_config(spec: BaseModel | Mapping[str, Any] | str) -> BaseModel:
     """A config model from a model, a mapping with ``kind``, or a registered name (defaults)."""
-    return member_config(ENCODERS, _CONFIG_ADAPTER, spec)
+    return ENCODERS.config(spec)
 
 
 def build_encoder(spec: BaseModel | Mapping[str, Any] | str = "direct", lower: Any = None,
                   upper: Any = None) -> Encoder:
     """The encoder for ``spec`` with bounds ``lower``, ``upper`` (``(16,)`` metres each;
-    ``None``: :func:`default_bounds`)."""
-    config = encoder_config(spec)
-    return ENCODERS.get(config.kind)(config, lower, upper)
+    ``None``: :func:`default_bounds`): ``ENCODERS.build(spec, lower, upper)``."""
+    return ENCODERS.build(spec, lower, upper)
 
 
 __all__ = [

@@ -86,7 +86,9 @@ def _serve(conn: Any, cache_size: int, steal: bool = True, parent: int | None = 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         from coevo.evaluation.batch import BatchEvaluator
+        from coevo.plugins import load_plugins
 
+        load_plugins()  # the plugins' members (a terrain kind) run here as in the parent
         ev = BatchEvaluator(1, cache_size=cache_size)
     except Exception as exc:
         _try_send(conn, ("error", exc, traceback.format_exc()))

@@ -77,11 +77,15 @@ def parent_token() -> int | None:
 def _init_worker(parent_pid: int | None = None) -> None:
     """Die with the parent (`die_with_parent`); one BLAS thread per worker: the
     parallelism is across processes. (numpy is imported by then, so setting
-    ``OMP_NUM_THREADS`` here would have no effect.)"""
+    ``OMP_NUM_THREADS`` here would have no effect.) The installed plugins are
+    imported, so their members run here as in the parent."""
     die_with_parent(parent_pid)
     from threadpoolctl import threadpool_limits
 
+    from coevo.plugins import load_plugins
+
     threadpool_limits(limits=1, user_api="blas")
+    load_plugins()
 
 
 class LocalEvaluator:

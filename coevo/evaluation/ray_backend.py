@@ -74,6 +74,9 @@ class EpisodeActor:
 
     def map(self, jobs: list) -> list:
         if self._evaluator is None:
+            from coevo.plugins import load_plugins
+
+            load_plugins()  # this node's installed plugins, before any job names their members
             self._evaluator = self.inner(self.threads)
         return self._evaluator.map(jobs)
 

@@ -23,13 +23,16 @@ Every member subclasses `coevo.strategies.base.Optimizer`:
   `from_state` rebuilds an optimizer that continues bit for bit;
   `save_state`/`load_state` write and read ``.npz`` or ``.json``.
 
-Build one by name with `make_optimizer`, or from a config with `from_config`
-(`OptimizerConfig` is the discriminated union of the members' configs, for the
-run config). Importing this package does not import pycma.
+Build one from a config (or a ``{"kind": ...}`` mapping, or a name) with
+``OPTIMIZERS.build(config, x0, seed=seed)`` (`from_config`), or by name with
+keyword options with `make_optimizer` (`OptimizerConfig` is the discriminated union
+of the members registered now, a plugin's too, for the run config). Importing this
+package does not import pycma.
 """
 
 from __future__ import annotations
 
+from typing import Any
 
 import numpy as np
 
@@ -39,13 +42,22 @@ from coevo.strategies.cmaes import CMAES, CMAESConfig
 from coevo.strategies.snes import SNES, SNESConfig
 from coevo.strategies.xnes import XNES, XNESConfig
 
-OPTIMIZERS: Registry[type[Optimizer]] = Registry("optimizer")
+def _make(cls: type[Optimizer], config: Any, x0: np.ndarray, *, seed) -> Optimizer:
+    """How the family builds a member: ``cls(x0, config, seed=seed)``."""
+    return cls(x0, config, seed=seed)
+
+
+OPTIMIZERS: Registry[type[Optimizer]] = Registry("optimizer", _make)
 OPTIMIZERS.register("xnes", XNES, "xNES: natural gradient on mean, step size and a full B (matrix exponential)")
 OPTIMIZERS.register("cmaes", CMAES, "CMA-ES from pycma, seeded reproducibly, quiet, no files")
 OPTIMIZERS.register("snes", SNES, "SNES: separable NES, a step size per gene (Schaul et al. 2011)")
 
-OptimizerConfig = OPTIMIZERS.config_union()
-"""Any member's config, told apart by its ``kind`` (derived from the registry)."""
+
+
+def __getattr__(name: str) -> Any:
+    if name == "OptimizerConfig":  # any member's config, told apart by its kind, as registered now
+        return OPTIMIZERS.config_union()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def make_optimizer(
@@ -72,9 +84,10 @@ def make_optimizer(
     return cls(x0, cls.Config(sigma0=sigma0, popsize=popsize, **options), seed=seed)
 
 
-def from_config(config: XNESConfig | CMAESConfig | SNESConfig, x0: np.ndarray, *, seed) -> Optimizer:
-    """Build the optimizer a config describes (its ``kind`` picks the member)."""
-    return OPTIMIZERS.get(config.kind)(x0, config, seed=seed)
+def from_config(config: Any, x0: np.ndarray, *, seed) -> Optimizer:
+    """Build the optimizer a config describes (its ``kind`` picks the member):
+    ``OPTIMIZERS.build(config, x0, seed=seed)``."""
+    return OPTIMIZERS.build(config, x0, seed=seed)
 
 
 def from_state(state) -> Optimizer:

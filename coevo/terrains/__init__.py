@@ -18,8 +18,8 @@ direction for a whole 1000-step episode stays on it; leaving it ends the
 episode at the edge (``TerrainData.contains``).
 
 Use a spec string (``"rough:block_size=2,floor_height=0.4"``), a config or a
-mapping with ``kind``; ``make_terrain`` builds (and caches) the data, whose
-``name`` is the canonical spec. ``SUITES`` holds the study's ``train`` (49) and
+mapping with ``kind``; ``make_terrain`` builds (``TERRAINS.build(config)``, the
+family's one way) and caches the data, whose ``name`` is the canonical spec. ``SUITES`` holds the study's ``train`` (49) and
 ``test`` (36) suites (``suites.py``).
 
 >>> make_terrain("rough:floor_height=0.4,block_size=2").name
@@ -28,13 +28,19 @@ mapping with ``kind``; ``make_terrain`` builds (and caches) the data, whose
 
 from __future__ import annotations
 
-from typing import Callable
+from typing import Any, Callable
 
 from coevo.registry import Registry
 from coevo.terrains import flat, hills, rough
 from coevo.terrains.base import TerrainData
 
-TERRAINS: Registry[Callable[..., TerrainData]] = Registry("terrain")
+
+def _make(generate: Callable[..., TerrainData], config: Any) -> TerrainData:
+    """How the family builds a member: ``generate(**params)`` with the config's fields."""
+    return generate(**config.model_dump(exclude={"kind"}))
+
+
+TERRAINS: Registry[Callable[..., TerrainData]] = Registry("terrain", _make)
 TERRAINS.register("flat", flat.generate, "Ant-v5's level floor: a plane at height 0", flat.FlatConfig)
 TERRAINS.register(
     "rough", rough.generate, "random square blocks of block_size cells, elevation range floor_height m",

@@ -163,6 +163,4 @@ def make_terrain(spec: str | TerrainConfig | Mapping[str, Any] | TerrainData) ->
 
 @lru_cache(maxsize=128)
 def _make_cached(canonical: str) -> TerrainData:
-    config = parse_terrain_spec(canonical)
-    params = config.model_dump(exclude={"kind"})
-    return _terrains().get(config.kind)(**params)
+    return _terrains().build(parse_terrain_spec(canonical))
