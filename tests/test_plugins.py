@@ -116,3 +116,22 @@ def test_a_sweep_with_the_plugin(installed, reference, tmp_path: Path):
     assert_same_run(tmp_path / "out" / "pgpe-s3", reference)
     assert json.loads((tmp_path / "out" / "stairs-s3" / "metrics.jsonl").read_text().splitlines()[0])["train_env"] \
         .startswith("stairs:")
+
+
+@pytest.mark.ray
+def test_train_and_sweep_with_the_plugin_on_two_ray_nodes(installed, reference, tmp_path: Path):
+    from rayhelpers import free_port, ray_environment, ray_node
+
+    plugin_config(tmp_path)
+    sweep = tmp_path / "plugin.sweep.toml"
+    sweep.write_text('base = "plugin.toml"\nseeds = [3]\nworkers = 1\n[arms.pgpe]\nset = []\n')
+    with ray_environment() as env:
+        env = {**env, "PYTHONPATH": installed["PYTHONPATH"]}  # both nodes' workers find the plugin
+        with ray_node(env, "head", ["--head", f"--port={free_port()}", "--num-cpus=1"]) as address:
+            with ray_node(env, "worker", [f"--address={address}", "--num-cpus=1"]):
+                coevo("train", "-c", str(tmp_path / "plugin.toml"), "--out", str(tmp_path / "ray"), "--backend", "ray",
+                      "--address", address, "--workers", "2", "-q", env=env)
+                coevo("sweep", str(sweep), "--out", str(tmp_path / "sweep"), "--backend", "ray", "--address", address,
+                      env=env)
+    assert_same_run(tmp_path / "ray", reference)  # two actors, one per node, each with the plugin
+    assert_same_run(tmp_path / "sweep" / "pgpe-s3", reference)
