@@ -50,17 +50,9 @@ def _rebuild_member_fields() -> None:
     unions and the models are rebuilt, so registration order does not matter."""
     if "RunConfig" not in globals():
         return  # a registration while this module is imported: the models are made below
-    import copy
-    import typing
+    from coevo.registry import retype_fields
 
-    for model, name, annotation in _member_fields():
-        fields = model.__dict__.get("__pydantic_fields__") or model.model_fields
-        field = copy.copy(fields[name])
-        args = typing.get_args(annotation) if typing.get_origin(annotation) is typing.Annotated else ()
-        field.annotation = args[0] if args else annotation  # the discriminator stays on the field
-        fields[name] = field
-    TrainingConfig.model_rebuild(force=True)
-    RunConfig.model_rebuild(force=True)
+    retype_fields(_member_fields())  # TrainingConfig first: RunConfig holds it
     for section, members in _STRATEGY_SECTIONS.items():
         members.update(_union_members(RunConfig.model_fields[section].annotation))
         _UNION_TAGS.update(members)

@@ -177,3 +177,24 @@ def _registering_module() -> str | None:
     while frame is not None and frame.f_globals.get("__name__") == __name__:
         frame = frame.f_back
     return frame.f_globals.get("__name__") if frame is not None else None
+
+
+def retype_fields(fields: list[tuple[Any, str, Any]]) -> None:
+    """Give each pydantic ``model``'s field ``name`` the type ``annotation`` (a union
+    or ``Literal`` derived from a registry, as it is now) and rebuild the models, in
+    the order given (a model holding another comes after it). The field keeps its
+    default, description and discriminator."""
+    import copy
+    import typing
+
+    models: list[Any] = []
+    for model, name, annotation in fields:
+        table = model.__dict__.get("__pydantic_fields__") or model.model_fields
+        field = copy.copy(table[name])
+        args = typing.get_args(annotation) if typing.get_origin(annotation) is typing.Annotated else ()
+        field.annotation = args[0] if args else annotation  # the discriminator is already on the field
+        table[name] = field
+        if model not in models:
+            models.append(model)
+    for model in models:
+        model.model_rebuild(force=True)

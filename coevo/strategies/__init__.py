@@ -42,6 +42,7 @@ from coevo.strategies.cmaes import CMAES, CMAESConfig
 from coevo.strategies.snes import SNES, SNESConfig
 from coevo.strategies.xnes import XNES, XNESConfig
 
+
 def _make(cls: type[Optimizer], config: Any, x0: np.ndarray, *, seed) -> Optimizer:
     """How the family builds a member: ``cls(x0, config, seed=seed)``."""
     return cls(x0, config, seed=seed)
@@ -51,7 +52,6 @@ OPTIMIZERS: Registry[type[Optimizer]] = Registry("optimizer", _make)
 OPTIMIZERS.register("xnes", XNES, "xNES: natural gradient on mean, step size and a full B (matrix exponential)")
 OPTIMIZERS.register("cmaes", CMAES, "CMA-ES from pycma, seeded reproducibly, quiet, no files")
 OPTIMIZERS.register("snes", SNES, "SNES: separable NES, a step size per gene (Schaul et al. 2011)")
-
 
 
 def __getattr__(name: str) -> Any:
