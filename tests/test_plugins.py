@@ -74,7 +74,7 @@ except ValueError as e:
     assert out == ["PGPEConfig 8", "optimizer: symmetric sampling needs an even popsize (got 7)"]
 
 
-@pytest.mark.parametrize("backend", ["batch", "process"])
+@pytest.mark.parametrize("backend", ["batch", "process", "batch-threads"])
 def test_train_resume_evaluate_with_the_plugin(installed, reference, tmp_path: Path, backend: str):
     cfg = plugin_config(tmp_path)
     part = tmp_path / "part"
