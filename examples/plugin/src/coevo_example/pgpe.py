@@ -2,9 +2,9 @@
 
 From Sehnke, Osendorfer, Rückstieß, Graves, Peters & Schmidhuber,
 "Parameter-exploring policy gradients", Neural Networks 23(4):551-559, 2010:
-Sec. 2 (the gradient of the expected reward with respect to the parameters of
-a Gaussian over policy parameters), the symmetric-sampling estimator with its
-reward normalisation (Sec. 2.3) and the moving-average baseline (Sec. 2.2).
+its Sec. 2: the gradient of the expected reward with respect to the parameters
+of a Gaussian over policy parameters, the symmetric-sampling estimator with its
+reward normalisation, and the moving-average baseline.
 
 Search distribution ``N(μ, diag(σ)²)``. coevo minimises, PGPE maximises a
 reward: here ``r = −value``. One generation of ``N = λ/2`` pairs::
@@ -17,8 +17,8 @@ reward: here ``r = −value``. One generation of ``N = λ/2`` pairs::
     σ ← σ + α_σ · (1/N) Σ_k r_S,k (ε_k² − σ²) / σ
     b ← (1 − γ) b + γ · (1/N) Σ_k (r⁺_k + r⁻_k)/2      (b = that mean at generation 0)
 
-Defaults: α_μ = 0.2, α_σ = 0.1 (the paper's experiments and PyBrain's
-implementation), γ = 0.1, λ = 4 + ⌊3 ln d⌋ rounded up to even.
+Defaults: α_μ = 0.2, α_σ = 0.1 (PyBrain's PGPE, by the paper's authors:
+``learningRate``, ``sigmaLearningRate``), γ = 0.1, λ = 4 + ⌊3 ln d⌋ rounded up to even.
 
 Beyond the paper: a normaliser that is 0 (every reward of the pairs equal) gives
 a 0 step; σ is floored at ``sigma_min`` (the additive update can cross 0); a told
