@@ -290,7 +290,10 @@ def load_state(path: str | Path) -> State:
 
 def _to_json(value: Any) -> Any:
     if isinstance(value, np.ndarray):
-        return {"__ndarray__": value.ravel().tolist(), "dtype": value.dtype.str, "shape": list(value.shape)}
+        doc = {"__ndarray__": value.ravel().tolist(), "dtype": value.dtype.str, "shape": list(value.shape)}
+        if value.ndim > 1 and value.flags.f_contiguous and not value.flags.c_contiguous:  # layout kept, as in .npz
+            doc.update({"__ndarray__": value.ravel(order="F").tolist(), "order": "F"})
+        return doc
     if isinstance(value, np.generic):
         return value.item()
     return value
@@ -298,5 +301,6 @@ def _to_json(value: Any) -> Any:
 
 def _from_json(value: Any) -> Any:
     if isinstance(value, dict) and "__ndarray__" in value:
-        return np.array(value["__ndarray__"], dtype=np.dtype(value["dtype"])).reshape(value["shape"])
+        flat = np.array(value["__ndarray__"], dtype=np.dtype(value["dtype"]))
+        return flat.reshape(value["shape"], order=value.get("order", "C"))
     return value

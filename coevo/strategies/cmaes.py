@@ -27,13 +27,16 @@ counters; every numeric attribute of the covariance sampler (``C``, ``B``,
 ``D``, the lazy eigendecomposition's counters), of the step-size adaptation
 (CSA path ``ps``, ...), of the diagonal decoding, of pycma's best-so-far, of its
 fitness history ``fit`` (used by its termination criteria) and of the
-tolx-stagnation tracker; and the finalised recombination weights.
+tolx-stagnation tracker; the finalised recombination weights; and what pycma's
+``tell`` prepared for the next ``ask`` (``pop_injection_directions``: TPA's pair of
+mean-shift samples — pycma's step-size adaptation from d = 300, so the Ant's
+genome — selective mirrors, line samples).
 `CMAES.from_state` builds a fresh ES from the same ``x0``/``sigma0``/options and
 writes these back. Not restored (none affects the solutions asked): the
 wall-clock timer (restarted from the saved elapsed time), pycma's solution
 archives (empty between generations), and its caches of derived values
 (recomputed). The tests check that a resumed run asks the same solutions bit
-for bit, for the default full-covariance sampler and for ``CMA_diagonal``.
+for bit, for the default full-covariance sampler, for ``CMA_diagonal`` and with TPA.
 """
 
 from __future__ import annotations
@@ -56,7 +59,11 @@ _PARTS = ("sm", "adapt_sigma", "sigma_vec", "best", "best.last", "fit", "_stopto
 _ES_ATTRS = ("mean", "mean_old", "mean_old_old", "mean_after_tell", "pc", "pc2", "pc_neg", "dC",
              "sigma", "_sigma_old", "_sigma_rescaled_by", "countiter", "countevals",
              "itereigenupdated", "count_eigen", "_isotropic_mean_shift",
-             "_isotropic_mean_shift_iteration")
+             "_isotropic_mean_shift_iteration", "number_of_injections_delivered", "_mirrormethod1_done")
+# Lists of (d,) vectors pycma's tell prepares for the next ask: TPA's two mean-shift samples
+# (step-size adaptation by two-point evaluation, pycma's default from d = 300), selective
+# mirrors, pc line samples; stored as one (k, d) array each (k may be 0).
+_PENDING = ("pop_injection_directions", "pop_injection_solutions")
 _CACHE_KEYS = frozenset({"sm._mueff", "sm._lam"})  # keys of the sampler's parameter cache (a dict)
 _PREFIX = "cma."
 
@@ -174,6 +181,11 @@ class CMAES(Optimizer):
                 if f"{part}.{name}" not in _CACHE_KEYS:
                     _put(state, f"{_PREFIX}{part}.{name}", value)
         state[_PREFIX + "sp.weights[]"] = np.array(es.sp.weights, dtype=np.float64)
+        for name in _PENDING:
+            state[_PREFIX + name + "[[]]"] = np.array(getattr(es, name), dtype=np.float64).reshape(-1, self.dim)
+        mirrors = getattr(es, "_indices_of_selective_mirrors", None)
+        if mirrors is not None:
+            state[_PREFIX + "_indices_of_selective_mirrors[]"] = np.array(list(mirrors), dtype=np.float64)
         return state
 
     @classmethod
@@ -195,7 +207,11 @@ class CMAES(Optimizer):
                 continue
             path, _, name = key[len(_PREFIX):].rpartition(".")
             obj = _resolve(es, path) if path else es
-            if name.endswith("[]"):  # a list of numbers, see _put
+            if name.endswith("[[]]"):  # a list of (d,) vectors, see _PENDING
+                setattr(obj, name[:-4], [np.array(row, dtype=np.float64) for row in np.asarray(value).reshape(-1, opt.dim)])
+            elif name == "_indices_of_selective_mirrors[]":
+                setattr(obj, name[:-2], [int(i) for i in np.atleast_1d(value)])
+            elif name.endswith("[]"):  # a list of numbers, see _put
                 setattr(obj, name[:-2], [float(v) for v in np.atleast_1d(value)])
             else:
                 setattr(obj, name, _like(getattr(obj, name, None), value))
@@ -220,8 +236,8 @@ def _put(state: State, key: str, value: Any) -> None:
     numbers (stored as a float array under ``key + "[]"``). Anything else (None,
     callables, caches, options) is not state and is skipped."""
     if isinstance(value, np.ndarray):
-        if value.dtype.kind in "biuf":
-            state[key] = value.copy()
+        if value.dtype.kind in "biuf":  # the memory layout kept (eigh's B is Fortran-ordered, and
+            state[key] = value.copy(order="K")  # BLAS rounds a product by layout); .npz keeps it too
     elif isinstance(value, (bool, int, float, np.number, np.bool_)):
         state[key] = value.item() if isinstance(value, np.generic) else value
     elif isinstance(value, list) and all(

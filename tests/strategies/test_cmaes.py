@@ -107,3 +107,32 @@ def test_resumed_run_stops_where_the_uninterrupted_one_does(tmp_path, options):
     assert np.array_equal(resumed.mean, whole.mean) and resumed.sigma == whole.sigma
     assert np.array_equal(resumed.es.C, whole.es.C)
     assert resumed.best_f == whole.best_f and np.array_equal(resumed.best_x, whole.best_x)
+
+
+@pytest.mark.parametrize("options, suffix", [({}, ".npz"), ({}, ".json"), ({"CMA_diagonal": True}, ".npz")],
+                         ids=["full-npz", "full-json", "diagonal-npz"])
+def test_resume_keeps_tpas_pending_mean_shift_samples(tmp_path, options, suffix):
+    """From d = 300 (the Ant's genome: 744) pycma adapts σ by TPA, whose tell
+    prepares the next ask's first two samples (± the mean shift); a resume keeps
+    them, so every later solution is the uninterrupted run's, bit for bit."""
+    d = 300
+
+    def run(opt, until, asked):
+        while opt.generation < until:
+            X = opt.ask()
+            asked.append(X)
+            opt.tell(X, ellipsoid(X))
+        return opt
+
+    build = lambda: make_optimizer("cmaes", np.ones(d), 0.5, seed=5, options=options)
+    assert type(build().es.adapt_sigma).__name__ == "CMAAdaptSigmaTPA"
+    whole_asked: list = []
+    whole = run(build(), 12, whole_asked)
+    half = run(build(), 5, [])
+    assert len(half.es.pop_injection_directions) >= 2
+    save_state(tmp_path / f"state{suffix}", half.state_dict())
+    resumed_asked: list = []
+    resumed = run(from_state(load_state(tmp_path / f"state{suffix}")), 12, resumed_asked)
+    for k, (a, b) in enumerate(zip(whole_asked[5:], resumed_asked)):
+        assert np.array_equal(a, b), f"generation {5 + k}"
+    assert np.array_equal(resumed.mean, whole.mean) and resumed.sigma == whole.sigma
