@@ -22,6 +22,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import re
 import sys
 from datetime import datetime, timezone
 from dataclasses import dataclass
@@ -53,6 +54,22 @@ class RunLocked(ValueError):
     """Another process is writing this run directory (one line)."""
 
 
+class LinkRefused(ValueError):
+    """A run file is a symbolic link: coevo never writes through one (one line)."""
+
+
+def open_no_follow(path: Path, flags: int, mode: int = 0o644) -> int:
+    """``os.open(path, flags | O_NOFOLLOW)``: a file descriptor of ``path`` itself,
+    never of what a symbolic link there points to (`LinkRefused` naming the file)."""
+    try:
+        return os.open(path, flags | os.O_NOFOLLOW | getattr(os, "O_CLOEXEC", 0), mode)
+    except OSError as exc:
+        if os.path.islink(path):
+            raise LinkRefused(f"{path}: a symbolic link; coevo writes its files in place, never through a link "
+                              "(remove the link)") from None
+        raise exc from None
+
+
 class RunLock:
     """``with RunLock(run_dir): ...`` holds an exclusive lock on ``run_dir/.lock``."""
 
@@ -64,7 +81,7 @@ class RunLock:
         import fcntl
 
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        fd = open_no_follow(self.path, os.O_RDWR | os.O_CREAT)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -136,16 +153,24 @@ def check_new_run_dir(run_dir: Path, what: str = "") -> None:
                               f"{', ...' if len(other) > 3 else ''}); choose a new or empty directory")
 
 
+_TEMP = re.compile(r"^\.(?P<name>[^/]+)\.[a-z0-9_]+\.tmp$")
+"""``archive.atomic_write_bytes``'s temp files: ``.<name>.`` + mkstemp's random characters + ``.tmp``."""
+
+
 def _temp_file(name: str) -> bool:
-    return name.startswith(".") and name.endswith(".tmp")
+    """Whether ``name`` is the temp file of an atomic write of one of coevo's run files
+    (a user's ``.notes.tmp`` is not)."""
+    m = _TEMP.match(name)
+    return m is not None and (m["name"] in RUN_FILES or m["name"].startswith("evaluation-")
+                              and m["name"].endswith(".json"))
 
 
 def clean_stale_temp_files(run_dir: Path) -> list[str]:
-    """Remove the temp files of atomic writes (``.<name>.*.tmp``) a kill left; the
-    caller holds the run's lock, so none of them is being written."""
+    """Remove the temp files of atomic writes of run files (``.<name>.XXXXXXXX.tmp``)
+    a kill left; the caller holds the run's lock, so none of them is being written."""
     removed = []
     for p in Path(run_dir).iterdir():
-        if p.is_file() and _temp_file(p.name):
+        if not p.is_symlink() and p.is_file() and _temp_file(p.name):
             p.unlink()
             removed.append(p.name)
     return removed
@@ -159,7 +184,7 @@ def metrics_line(record: dict[str, Any]) -> str:
 def append_line(path: Path, line: str) -> None:
     """Append ``line`` to ``path``, flushed and fsynced (a kill leaves at most the last
     line cut, which a resume rewrites: ``coevo.checkpoint.records_before``)."""
-    with open(path, "a") as f:
+    with os.fdopen(open_no_follow(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT), "a") as f:
         f.write(line)
         f.flush()
         os.fsync(f.fileno())

@@ -41,7 +41,8 @@ from coevo.rundir import CHECKPOINT_FILE
 
 SWEEP_FILE = "sweep.json"
 SWEEP_FORMAT = "coevo-sweep/1"
-_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+_NAME = re.compile(r"^(?!.*\.\.)[A-Za-z0-9][A-Za-z0-9_.-]*$")
+"""An arm's (and so a run directory's) name: no '/', no '..'."""
 
 
 class Arm(BaseModel):
@@ -66,7 +67,7 @@ class SweepSpec(BaseModel):
     def _names(cls, arms: dict[str, Arm]) -> dict[str, Arm]:
         for name in arms:
             if not _NAME.match(name):
-                raise ValueError(f"arm name {name!r}: letters, digits, '_', '.', '-' only")
+                raise ValueError(f"arm name {name!r}: letters, digits, '_', '.', '-' only, no '..'")
         return arms
 
     @field_validator("seeds")
@@ -161,12 +162,35 @@ def write_plan(out: Path, sweep_file: Path, spec: SweepSpec, points: list[Point]
 
 
 def read_plan(out: Path) -> dict[str, Any] | None:
-    """A sweep directory's plan, or None when ``out`` is not one."""
+    """A sweep directory's plan, or None when ``out`` is not one; a plan that is not
+    what `write_plan` writes (not JSON, a run named ``../x``: a path out of the sweep)
+    is one ValueError line naming the file."""
     path = Path(out) / SWEEP_FILE
     if not path.is_file():
         return None
-    doc = json.loads(path.read_text())
-    return doc if doc.get("format") == SWEEP_FORMAT else None
+    try:
+        doc = json.loads(path.read_text(errors="replace"))
+    except (ValueError, RecursionError):
+        raise ValueError(f"{path}: not JSON") from None
+    if not isinstance(doc, dict):
+        raise ValueError(f"{path}: not a coevo sweep plan (the top level must be an object)")
+    if doc.get("format") != SWEEP_FORMAT:
+        return None
+    runs = doc.get("runs")
+    if not isinstance(runs, list):
+        raise ValueError(f"{path}: 'runs' must be a list of runs (got {_short(runs)})")
+    for k, r in enumerate(runs):
+        if not (isinstance(r, dict) and isinstance(r.get("name"), str) and isinstance(r.get("arm"), str)):
+            raise ValueError(f"{path}: runs[{k}] must be an object with a name and an arm (got {_short(r)})")
+        if not _NAME.match(r["name"]):
+            raise ValueError(f"{path}: runs[{k}].name {_short(r['name'])}: a run directory inside the sweep "
+                             "(letters, digits, '_', '.', '-'; not '..' or '/')")
+    return doc
+
+
+def _short(value: Any, limit: int = 80) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def error_file(out: Path, name: str) -> Path:
@@ -175,7 +199,10 @@ def error_file(out: Path, name: str) -> Path:
 
 
 def _launch(cmd: list[str], err: Path) -> subprocess.Popen:
-    with open(err, "w") as f:  # a file, not a pipe: a long error cannot block the run; killed with this process
+    from coevo.rundir import open_no_follow
+
+    fd = open_no_follow(err, os.O_WRONLY | os.O_CREAT | os.O_TRUNC)
+    with os.fdopen(fd, "w") as f:  # a file, not a pipe: a long error cannot block the run; killed with this process
         return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=f, preexec_fn=dies_with(os.getpid()))
 
 

@@ -112,7 +112,7 @@ class Trainer:
         if (self.run_dir / CHECKPOINT_FILE).exists():
             raise FileExistsError(f"{self.run_dir}: a run is already there; resume it")
         atomic_write_bytes(self.run_dir / CONFIG_FILE, dump_config(self.config).encode())
-        (self.run_dir / METRICS_FILE).write_text("")
+        atomic_write_bytes(self.run_dir / METRICS_FILE, b"")  # replaces a link there, never writes through it
         save_archive(self.archive, self.run_dir, list(PARAM_NAMES))
 
     # ------------------------------------------------------------------ one generation

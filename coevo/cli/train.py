@@ -100,6 +100,7 @@ def train(
                 check_smallest_body_builds(cfg.morphology, cfg.encoder.kind)
                 writable_dir(run_dir, f"--out {run_dir}")
                 lock = RunLock(run_dir).acquire()
+                clean_stale_temp_files(run_dir)  # a killed start's
                 trainer = Trainer(cfg, run_dir, evaluator=evaluator)
                 trainer.start()
                 record_provenance(run_dir)

@@ -39,6 +39,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from coevo.archive import atomic_write_bytes
 from coevo.errors import ArgumentError
 
 from coevo.evaluation.cache import (  # noqa: F401  (re-exported for the report)
@@ -243,7 +244,7 @@ def build_report(
     from coevo.viz.report_page import markdown
 
     text = markdown(run_dir, cfg, records, arch, names, chosen, rep, train_terrains, suites, episodes, (lower, upper))
-    rep.page.write_text(text)
+    atomic_write_bytes(rep.page, text.encode())  # a link there is replaced, never written through
     rep.html = write_html(text, out, out / HTML_FILE, title=f"Run report: {run_dir.name}")
     if progress is not None:
         progress("report", len(steps), len(steps))
@@ -258,7 +259,7 @@ def _picture(rep: Report, name: str, draw: Callable[[], Any]) -> None:
         gl.setup()
         import imageio.v3 as iio
 
-        iio.imwrite(rep.out_dir / FIGURES[name], draw())
+        atomic_write_bytes(rep.out_dir / FIGURES[name], iio.imwrite("<bytes>", draw(), extension=".png"))
         rep.figures[name] = rep.out_dir / FIGURES[name]
     except gl.NoOffscreenGL as exc:
         rep.notes.append(f"no {name} picture: {exc}")

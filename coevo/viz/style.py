@@ -39,8 +39,14 @@ def new_figure(size: tuple[float, float]):
 
 
 def save_png(fig, path: str | Path, dpi: int) -> Path:
-    """Write ``fig`` as a PNG to ``path`` (its folder made if missing); returns the path."""
+    """Write ``fig`` as a PNG to ``path`` (its folder made if missing), atomically; returns the path."""
+    import io
+
+    from coevo.archive import atomic_write_bytes
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, format="png", dpi=dpi)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    atomic_write_bytes(path, buf.getvalue())  # a link at path is replaced, never written through
     return path

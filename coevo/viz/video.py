@@ -116,6 +116,8 @@ def write_video(frames: Iterable[np.ndarray], path: str | Path, fps: float) -> i
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.partial{path.suffix}")
+    if tmp.is_symlink():  # coevo's own temp name: a link there is removed, never written through
+        tmp.unlink()
     n = 0
     try:
         if path.suffix.lower() == ".gif":
