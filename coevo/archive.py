@@ -207,7 +207,7 @@ def load_archive(path: Path) -> tuple[Archive, list[str], Path]:
     jpath = resolve_archive_path(path)
     try:
         doc = json.loads(jpath.read_text())
-    except (ValueError, UnicodeDecodeError) as exc:
+    except (ValueError, UnicodeDecodeError, RecursionError) as exc:  # RecursionError: nested beyond any archive
         raise ArgumentError("archive", f"{jpath}: not valid JSON ({type(exc).__name__})") from None
     npath = jpath.with_suffix(".npz")
     if not npath.is_file():
@@ -221,5 +221,6 @@ def load_archive(path: Path) -> tuple[Archive, list[str], Path]:
         raise ArgumentError("archive", f"{jpath}: not a coevo archive (expected a {FORMAT!r} document)")
     try:
         return Archive.from_parts(doc, arrays), list(doc["param_names"]), jpath.parent
-    except (KeyError, TypeError, ValueError, AttributeError) as exc:
-        raise ArgumentError("archive", f"{jpath}: inconsistent with {npath.name} ({type(exc).__name__}: {exc})") from None
+    except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as exc:  # OverflowError: "index": 1e400
+        what = " ".join(str(exc).split())[:120]
+        raise ArgumentError("archive", f"{jpath}: inconsistent with {npath.name} ({type(exc).__name__}: {what})") from None

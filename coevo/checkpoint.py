@@ -12,6 +12,7 @@ the archive's index. A resume continues only the run it was made with
 from __future__ import annotations
 
 import json
+import os
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -90,10 +91,88 @@ def read_checkpoint(path: Path) -> Checkpoint:
             raise ValueError("not a coevo checkpoint")
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
         raise ValueError(f"{path}: cannot read the checkpoint ({type(exc).__name__}); the file is cut or corrupt") from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("optimizer"), dict):
+        raise ValueError(f"{path}: state_json: 'optimizer' must be an object of the optimizer's scalars")
+    if doc.get("config") is not None and not isinstance(doc["config"], dict):
+        raise ValueError(f"{path}: state_json: 'config' must be the run's config (an object)")
+    trainer = check_trainer_state(doc.get("trainer"), path)
     opt = dict(doc["optimizer"])
     opt.update({k[4:]: v for k, v in arrays.items() if k.startswith("opt.")})
-    arch = Archive.from_parts(doc["archive"], {k[8:]: v for k, v in arrays.items() if k.startswith("archive.")})
-    return Checkpoint(doc.get("config"), doc["trainer"], opt, arch)
+    try:
+        arch = Archive.from_parts(doc["archive"], {k[8:]: v for k, v in arrays.items() if k.startswith("archive.")})
+    except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as exc:
+        raise ValueError(f"{path}: state_json: the archive is corrupt ({_what(exc)})") from None
+    return Checkpoint(doc.get("config"), trainer, opt, arch)
+
+
+MAX_COUNT = 10**15
+"""The largest generation or episode count a checkpoint may claim (10⁶ × the study's)."""
+
+_COUNTS = ("generation", "phase", "phase_generation", "since_improvement", "evaluations", "env_steps")
+
+
+def check_trainer_state(trainer: Any, path: Path) -> dict[str, Any]:
+    """The checkpoint's trainer state if it is `TrainerState`'s fields with values of
+    their types (counts 0..`MAX_COUNT`), else a ValueError naming the file and field."""
+    import math
+    from dataclasses import fields
+
+    where = f"{path}: state_json: trainer"
+    if not isinstance(trainer, dict):
+        raise ValueError(f"{where} must be an object (got {type(trainer).__name__})")
+    known = {f.name for f in fields(TrainerState)}
+    extra = sorted(str(k) for k in set(trainer) - known)
+    if extra:
+        raise ValueError(f"{where}: unknown key {extra[0][:80]!r} (a checkpoint of another coevo, or edited)")
+    for key in _COUNTS:
+        v = trainer.get(key, 0)
+        if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= MAX_COUNT:
+            raise ValueError(f"{where}.{key}: must be an integer 0..{MAX_COUNT} (got {_short(v)})")
+    for key in ("train_envs", "val_envs"):
+        v = trainer.get(key, [])
+        if not isinstance(v, list) or not all(isinstance(t, str) for t in v):
+            raise ValueError(f"{where}.{key}: must be a list of terrain specs (got {_short(v)})")
+    for key, allowed in (("best_g", (int, float, type(None))), ("wall_s", (int, float)), ("finished", (bool,)),
+                         ("stop_reason", (str, type(None))), ("obs_stats", (dict, type(None)))):
+        v = trainer.get(key, TrainerState.__dataclass_fields__[key].default)
+        if not isinstance(v, allowed) or isinstance(v, bool) and bool not in allowed:
+            raise ValueError(f"{where}.{key}: wrong type (got {_short(v)})")
+    if not (isinstance(trainer.get("wall_s", 0.0), (int, float)) and math.isfinite(trainer.get("wall_s", 0.0))
+            and trainer.get("wall_s", 0.0) >= 0):
+        raise ValueError(f"{where}.wall_s: must be a finite number of seconds >= 0")
+    return trainer
+
+
+def restore_optimizer(state: dict[str, Any], path: Path, dim: int) -> Any:
+    """The optimizer a checkpoint's state rebuilds, checked: its genes are the run's
+    ``dim`` and it samples finite genomes (a state of the wrong shapes, or NaN
+    matrices, is a ValueError naming the file, not a traceback mid-run)."""
+    import numpy as np
+
+    from coevo.strategies import from_state
+
+    try:
+        opt = from_state(state)
+        probe = from_state(state)  # a second copy asks once: the run's own keeps its RNG state
+        sample = probe.ask() if opt.dim == dim else None
+    except (AssertionError, KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError,
+            np.linalg.LinAlgError) as exc:
+        raise ValueError(f"{path}: the optimizer's state is corrupt ({_what(exc)})") from None
+    if opt.dim != dim:
+        raise ValueError(f"{path}: the optimizer has {opt.dim} genes, the run's genome {dim}")
+    if not np.isfinite(sample).all():
+        raise ValueError(f"{path}: the optimizer's state is corrupt (it samples non-finite genomes: NaN or inf in its arrays)")
+    return opt
+
+
+def _what(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {text[:120]}" if text else type(exc).__name__
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 def check_resumable(saved: dict[str, Any], now: dict[str, Any], config_file: str) -> None:
@@ -118,19 +197,25 @@ def records_before(metrics: Path, generation: int) -> tuple[list[str], str | Non
     order; later ones belong to generations a resume re-runs), and a one-line note
     when some of them are missing or garbled (a line cut by a kill)."""
     keep, seen, bad = [], set(), []
+    if os.path.lexists(metrics) and not (metrics.is_file() and not metrics.is_symlink()):
+        raise ValueError(f"{metrics}: not a regular file (a directory or a link); nothing was changed")
     if metrics.is_file():
         for k, line in enumerate(metrics.read_text(errors="replace").splitlines(), 1):
             try:
-                gen = int(json.loads(line)["generation"])
-            except (ValueError, KeyError, TypeError):
+                record = json.loads(line)
+                gen = record["generation"] if isinstance(record, dict) else None
+                if isinstance(gen, bool) or not isinstance(gen, int):
+                    raise TypeError
+            except (ValueError, KeyError, TypeError, RecursionError):
                 bad.append(k)
                 continue
-            if gen < generation and gen not in seen:
+            if 0 <= gen < generation and gen not in seen:
                 keep.append(line)
                 seen.add(gen)
-    missing = sorted(set(range(generation)) - seen)
-    if not missing:
+    n_missing = generation - len(seen)  # seen holds generations 0 .. generation - 1 only
+    if not n_missing:
         return keep, None
-    return keep, (f"{metrics.name}: the records of {len(missing)} generation(s) before the checkpoint are missing or "
-                  f"garbled (generation {missing[0]}{', ...' if len(missing) > 1 else ''}"
+    first = next(g for g in range(len(seen) + 1) if g not in seen)  # at most len(seen) + 1 steps
+    return keep, (f"{metrics.name}: the records of {n_missing} generation(s) before the checkpoint are missing or "
+                  f"garbled (generation {first}{', ...' if n_missing > 1 else ''}"
                   f"{'; line ' + str(bad[0]) if bad else ''}); the run goes on, those records stay missing")

@@ -190,6 +190,10 @@ def append_line(path: Path, line: str) -> None:
         os.fsync(f.fileno())
 
 
+METRICS_COUNTS = ("generation", "total_evaluations", "total_env_steps")
+"""The counts every ``metrics.jsonl`` record holds (what ``compare`` reads of a run)."""
+
+
 def read_metrics(run_dir: Path) -> list[dict[str, Any]]:
     """The run's ``metrics.jsonl`` records; a last line cut short by a kill is skipped,
     a garbled line before it is a ValueError naming the line."""
@@ -202,11 +206,19 @@ def read_metrics(run_dir: Path) -> list[dict[str, Any]]:
         if not line.strip():
             continue
         try:
-            out.append(json.loads(line))
-        except ValueError:
+            record = json.loads(line)
+        except (ValueError, RecursionError):
             if k == len(lines) - 1:
                 break
             raise ValueError(f"{path}: line {k + 1} is not JSON") from None
+        if not isinstance(record, dict):
+            raise ValueError(f"{path}: line {k + 1} is not a record (a JSON object)")
+        for key in METRICS_COUNTS:
+            v = record.get(key)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ValueError(f"{path}: line {k + 1}: {key!r} must be an integer >= 0"
+                                 + (" (missing)" if key not in record else f" (got {str(v)[:40]!r})"))
+        out.append(record)
     return out
 
 
@@ -263,12 +275,18 @@ def provenance(argv: list[str] | None = None) -> dict[str, Any]:
 
 
 def read_provenance(run_dir: Path) -> list[dict[str, Any]]:
-    """The records of ``run_dir/provenance.json`` (first: the start), [] if none."""
+    """The records of ``run_dir/provenance.json`` (first: the start), [] if none or
+    unreadable; a document that is not a list of records with ``versions`` is a
+    ValueError naming the file."""
+    path = Path(run_dir) / PROVENANCE_FILE
     try:
-        doc = json.loads((Path(run_dir) / PROVENANCE_FILE).read_text())
-    except (OSError, ValueError):
+        doc = json.loads(path.read_text())
+    except (OSError, ValueError, RecursionError):
         return []
-    return doc if isinstance(doc, list) else []
+    if not isinstance(doc, list) or not all(isinstance(r, dict) and isinstance(r.get("versions"), dict) for r in doc):
+        raise ValueError(f"{path}: not a list of provenance records (objects with 'versions'); "
+                         "move it away to continue without the record")
+    return doc
 
 
 def record_provenance(run_dir: Path, argv: list[str] | None = None) -> dict[str, Any]:

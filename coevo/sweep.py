@@ -161,6 +161,27 @@ def write_plan(out: Path, sweep_file: Path, spec: SweepSpec, points: list[Point]
     atomic_write_bytes(Path(out) / SWEEP_FILE, json.dumps(doc, indent=1).encode())
 
 
+def check_sweep_out(out: Path) -> None:
+    """``--out`` of a sweep is new, empty, or a sweep's directory (its ``sweep.json``:
+    re-running continues it); a run directory or other files are refused (ValueError)."""
+    from coevo.rundir import CONFIG_FILE
+
+    out = Path(out)
+    if not out.exists():
+        return
+    if not out.is_dir():
+        raise ValueError(f"--out {out}: not a directory")
+    if (out / SWEEP_FILE).is_file():
+        read_plan(out)  # a corrupt plan: one line
+        return
+    if (out / CONFIG_FILE).exists() or (out / CHECKPOINT_FILE).exists():
+        raise ValueError(f"--out {out}: a run directory, not a sweep's; choose a new or empty directory")
+    other = sorted(p.name for p in out.iterdir())
+    if other:
+        raise ValueError(f"--out {out}: not empty and not a sweep (holds {', '.join(other[:3])}"
+                         f"{', ...' if len(other) > 3 else ''}); choose a new or empty directory")
+
+
 def read_plan(out: Path) -> dict[str, Any] | None:
     """A sweep directory's plan, or None when ``out`` is not one; a plan that is not
     what `write_plan` writes (not JSON, a run named ``../x``: a path out of the sweep)

@@ -371,8 +371,8 @@ class Trainer:
         """Rebuild a run from its directory (config, checkpoint, metrics).
 
         ``overrides`` may change only ``budget.*`` (to extend a run)."""
+        from coevo.checkpoint import restore_optimizer
         from coevo.config import ConfigError
-        from coevo.strategies import from_state
 
         run_dir = Path(run_dir)
         for o in overrides or []:
@@ -385,7 +385,7 @@ class Trainer:
         if ck.config is not None:
             check_resumable(ck.config, config.model_dump(mode="json"), CONFIG_FILE)
         trainer = cls(config, run_dir, workers=workers, evaluator=evaluator)
-        trainer.optimizer = from_state(ck.optimizer)
+        trainer.optimizer = restore_optimizer(ck.optimizer, run_dir / CHECKPOINT_FILE, trainer.n_genes)
         trainer.archive = ck.archive
         trainer.state = st = TrainerState(**ck.trainer)
         if st.obs_stats is not None:

@@ -64,6 +64,19 @@ def writable_dir(path: Path, label: str) -> Path:
     return path
 
 
+def local_workers(workers: int) -> int:
+    """``--workers`` of a command that evaluates on this machine: refused below 0 (one
+    line), capped at the usable CPUs with the same warning line as ``train``."""
+    from coevo.evaluation.contract import capped_workers
+
+    if workers < 0:
+        raise fail(f"--workers must be 0 (one per core) or more (got {workers})")
+    workers, capped = capped_workers(workers)
+    if capped:
+        print(f"warning: {capped}", file=sys.stderr)
+    return workers
+
+
 def _os_error(exc: OSError) -> str:
     where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
     return f"{where}{exc.strerror or exc}"

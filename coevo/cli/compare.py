@@ -8,7 +8,7 @@ from pathlib import Path
 
 import typer
 
-from coevo.cli._errors import fail, require_mujoco, user_errors
+from coevo.cli._errors import fail, local_workers, require_mujoco, user_errors
 
 CACHE_NAME = "evaluation-{suite}.json"
 
@@ -75,6 +75,7 @@ def compare(
         raise fail(f"--episodes must be >= 1 (got {episodes})")
     if not 0 <= steps <= 1_000_000:
         raise fail(f"--steps must be 0 (each run's) or 1..1000000 (got {steps})")
+    workers = local_workers(workers)  # refused below 0 even when every score is cached
     suites = list(suite) or ["train", "test"]
     with user_errors():
         from coevo.terrains import SUITES

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from coevo.cli._errors import fail, require_mujoco, user_errors
+from coevo.cli._errors import fail, local_workers, require_mujoco, user_errors
 
 
 def evaluate(
@@ -24,8 +24,7 @@ def evaluate(
     require_mujoco()
     if episodes < 1:
         raise fail(f"--episodes must be >= 1 (got {episodes})")
-    if workers < 0:
-        raise fail(f"--workers must be >= 0 (got {workers})")
+    workers = local_workers(workers)
     if not 0 <= steps <= 1_000_000:
         raise fail(f"--steps must be 0 (the run's) or 1..1000000 (got {steps})")
     with user_errors():
@@ -34,7 +33,7 @@ def evaluate(
         from coevo.evaluation.backends import make_evaluator
         from coevo.evaluation.cache import episode_seeds
         from coevo.evaluation.suite import score_entry, summarise
-        from coevo.terrains import SUITES, get_suite, make_terrain
+        from coevo.terrains import SUITES, canonical_spec, get_suite
         from coevo.rundir import load_run
         from coevo.terrains import terrain_list
 
@@ -44,9 +43,9 @@ def evaluate(
         for s in suite:
             if s not in SUITES:
                 raise ValueError(f"--suite {s!r}: unknown; known: {', '.join(SUITES.names())}")
-            groups[s] = [make_terrain(t).name for t in get_suite(s)]
+            groups[s] = [canonical_spec(t) for t in get_suite(s)]
         if terrain:
-            groups["terrains"] = [make_terrain(t).name for t in terrain]
+            groups["terrains"] = [canonical_spec(t) for t in terrain]  # checked, not generated: a worker builds each
         if not groups:
             groups["training"] = terrain_list(cfg.training.suite, cfg.training.terrains)
         seeds = episode_seeds(cfg.seed, episodes)
@@ -64,7 +63,8 @@ def evaluate(
     summary = {g: summarise(r) for g, r in results.items()}
     from coevo.rundir import read_provenance
 
-    made = read_provenance(run.run_dir)
+    with user_errors():  # a provenance.json that is not records: one line
+        made = read_provenance(run.run_dir)
     doc = {
         "archive": str(archive),
         "made_with": made[0]["versions"] if made else None,  # the run's start (provenance.json)

@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from coevo.cli._errors import fail, require_mujoco, user_errors, writable_dir
+from coevo.cli._errors import local_workers, require_mujoco, user_errors, writable_dir
 
 
 def report(
@@ -25,8 +25,7 @@ def report(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress display."),
 ) -> None:
     """Fitness, body and per-environment score figures, report.md and a self-contained report.html for a run."""
-    if workers < 0:
-        raise fail(f"--workers must be >= 0 (got {workers})")
+    workers = local_workers(workers)
     if body or grid or video:
         from coevo.viz import gl
 

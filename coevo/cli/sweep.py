@@ -29,10 +29,11 @@ def sweep(
     if not 1 <= cpus_per_run <= 4096:
         raise fail(f"--cpus-per-run must be 1..4096 (got {cpus_per_run})")
     with user_errors():
-        from coevo.sweep import command, load_sweep, plan, write_plan
+        from coevo.sweep import check_sweep_out, command, load_sweep, plan, write_plan
 
         spec, base = load_sweep(sweep_file)
         points = plan(spec, base)
+        check_sweep_out(out)  # before any run's checkpoint is looked for under it
         commands = {p.name: command(p, base, out, spec.workers) for p in points}  # a changed point: one line
         if dry_run:
             for name, cmd in commands.items():

@@ -17,7 +17,18 @@ MAX_WORKERS = 4096
 
 
 def _default_out() -> Path:
-    return Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
+    """A new ``runs/<timestamp>`` directory, made here: mkdir is atomic, so two runs
+    started in the same second get ``<timestamp>`` and ``<timestamp>-2``."""
+    base = Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
+    base.parent.mkdir(parents=True, exist_ok=True)
+    for k in range(1, 1000):
+        path = base if k == 1 else base.with_name(f"{base.name}-{k}")
+        try:
+            path.mkdir()
+            return path
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"{base}: 999 runs started this second; give --out")
 
 
 def train(
@@ -38,12 +49,12 @@ def train(
     if not 0 <= workers <= MAX_WORKERS:
         raise fail(f"--workers must be 0 (one per core) or 1..{MAX_WORKERS} (got {workers})")
     from coevo.evaluation.backends import make_evaluator
-    from coevo.evaluation.contract import usable_cpus
+    from coevo.evaluation.contract import capped_workers
 
-    cpus = usable_cpus()
-    if backend != "ray" and workers > cpus:  # more local workers than CPUs only contend
-        _warn(f"--workers {workers}: capped at {cpus}, the CPUs this process may run on")
-        workers = cpus
+    if backend != "ray" or address is None:  # local workers (a local Ray too): more than CPUs only contend
+        workers, capped = capped_workers(workers)
+        if capped:
+            _warn(capped)
 
     with user_errors():  # an unknown tracker or its missing dependency: one line, before anything starts
         from coevo.tracking import TRACKERS, TrackerUnavailable
@@ -54,9 +65,19 @@ def train(
                 t.check()
         except TrackerUnavailable as exc:
             raise ValueError(f"--track: {exc}") from None
-    with user_errors():  # a bad --backend/--address, or its missing dependency: one line
-        evaluator = make_evaluator(backend, workers, address)
-    lock = None
+    with user_errors():  # a bad --backend/--address: one line, before the config is read
+        from coevo.evaluation.backends import BACKENDS
+
+        BACKENDS.get(backend)
+        if address is not None and backend != "ray":
+            raise ValueError(f"--address is for the ray backend (got backend {backend})")
+    lock = evaluator = None
+
+    def start_evaluator():  # once the config is checked: no worker starts for a bad config
+        nonlocal evaluator
+        evaluator = make_evaluator(backend, workers, address)  # a missing dependency: one line
+        return evaluator
+
     try:
         with user_errors():
             from coevo.config import load_config
@@ -78,9 +99,12 @@ def train(
                 for name, why in ((CONFIG_FILE, "not a run directory"), (CHECKPOINT_FILE, "nothing to resume")):
                     if not (resume / name).is_file():
                         raise FileNotFoundError(f"--resume {resume}: no {name}, {why} (nothing was changed)")
+                from coevo.rundir import load_run_config
+
+                load_run_config(resume, overrides)  # a bad --set: one line before any worker starts
                 lock = RunLock(resume).acquire()  # before anything in it is read or written
                 clean_stale_temp_files(resume)
-                trainer = Trainer.resume(resume, overrides=overrides, evaluator=evaluator)
+                trainer = Trainer.resume(resume, overrides=overrides, evaluator=start_evaluator())
                 changed = version_changes(resume)
                 record_provenance(resume)
                 if changed:
@@ -91,13 +115,16 @@ def train(
                     _warn(note)
             else:
                 cfg = load_config(config, overrides)
-                run_dir = out or _default_out()
-                if (run_dir / CHECKPOINT_FILE).exists():
+                run_dir = out
+                if run_dir is not None and (run_dir / CHECKPOINT_FILE).exists():
                     raise FileExistsError(f"--out {run_dir}: a run is already there; use --resume {run_dir}")
-                check_new_run_dir(run_dir, "--out")
+                if run_dir is not None:
+                    check_new_run_dir(run_dir, "--out")
                 from coevo.morphology import check_smallest_body_builds
 
                 check_smallest_body_builds(cfg.morphology, cfg.encoder.kind)
+                start_evaluator()  # before --out is made: a missing dependency leaves nothing behind
+                run_dir = run_dir or _default_out()
                 writable_dir(run_dir, f"--out {run_dir}")
                 lock = RunLock(run_dir).acquire()
                 clean_stale_temp_files(run_dir)  # a killed start's
@@ -112,7 +139,8 @@ def train(
             if tracking is not None:
                 tracking.close()
     finally:
-        evaluator.close()
+        if evaluator is not None:
+            evaluator.close()
         if lock is not None:
             lock.release()
     _summary(trainer, reason)

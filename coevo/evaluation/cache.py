@@ -59,12 +59,25 @@ def load_cache(path: Path, key: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     missing, unreadable or for another entry or settings."""
     try:
         doc = json.loads(Path(path).read_text())
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):
         return {}
-    if doc.get("format") != CACHE_FORMAT or doc.get("key") != dict(key):
+    if not isinstance(doc, dict) or doc.get("format") != CACHE_FORMAT or doc.get("key") != dict(key):
         return {}
-    need = {"score", "returns", "distances", "steps", "reasons"}
-    return {t: r for t, r in doc.get("scores", {}).items() if isinstance(r, dict) and need <= set(r)}
+    scores = doc.get("scores")
+    return {t: r for t, r in scores.items() if _cached_score(r)} if isinstance(scores, dict) else {}
+
+
+def _cached_score(r: Any) -> bool:
+    """Whether a cached terrain's scores have the shapes ``save_cache`` writes (others,
+    hand-edited or from elsewhere, are evaluated again)."""
+    def numbers(v: Any, none: bool = False) -> bool:
+        return isinstance(v, list) and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                           or none and x is None for x in v)
+
+    return (isinstance(r, dict) and isinstance(r.get("score"), (int, float)) and not isinstance(r.get("score"), bool)
+            and numbers(r.get("returns")) and numbers(r.get("distances"), none=True) and numbers(r.get("steps"))
+            and isinstance(r.get("reasons"), list) and all(isinstance(x, str) for x in r["reasons"])
+            and len({len(r["returns"]), len(r["distances"]), len(r["steps"]), len(r["reasons"])}) == 1)
 
 
 def save_cache(path: Path, key: Mapping[str, Any], scores: Mapping[str, Mapping[str, Any]]) -> None:

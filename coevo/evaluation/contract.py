@@ -116,6 +116,15 @@ def usable_cpus() -> int:
         return os.cpu_count() or 1
 
 
+def capped_workers(workers: int) -> tuple[int, str | None]:
+    """``workers`` capped at the usable CPUs (more local workers only contend), and the
+    line that says so when it was capped (None otherwise); 0 stays 0 (one per CPU)."""
+    cpus = usable_cpus()
+    if workers > cpus:
+        return cpus, f"--workers {workers}: capped at {cpus}, the CPUs this process may run on"
+    return workers, None
+
+
 def worker_count(workers: int) -> int:
     """The one rule for local backends: ``workers`` as given, 0 = one per usable CPU."""
     if workers < 0:

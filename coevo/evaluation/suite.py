@@ -44,6 +44,10 @@ class TerrainScore:
                 "speed": self.speed, "distances": self.distances, "steps": self.steps, "reasons": self.reasons}
 
 
+TERRAINS_PER_MAP = 16
+"""Terrains whose episodes ``score_entry`` hands the evaluator in one ``map``."""
+
+
 def score_entry(
     morphology: np.ndarray,
     weights: np.ndarray,
@@ -55,10 +59,14 @@ def score_entry(
     penalty: float = 0.0,
     evaluator: Evaluator | None = None,
 ) -> list[TerrainScore]:
-    """Run ``len(seeds)`` episodes on each terrain; ``score`` is the mean return − ``penalty``."""
+    """Run ``len(seeds)`` episodes on each terrain; ``score`` is the mean return − ``penalty``.
+    The evaluator gets `TERRAINS_PER_MAP` terrains' episodes at a time, so however many
+    terrains are scored, at most that many terrains' models (~9 MB each) are alive."""
     ev = evaluator or LocalEvaluator(1)
-    jobs = [Job(morphology, weights, t, s, env_kwargs, episode_steps) for t in terrains for s in seeds]
-    results = ev.map(jobs)
+    results = []
+    for first in range(0, len(terrains), TERRAINS_PER_MAP):
+        results += ev.map([Job(morphology, weights, t, s, env_kwargs, episode_steps)
+                           for t in terrains[first : first + TERRAINS_PER_MAP] for s in seeds])
     out = []
     k = 0
     for t in terrains:

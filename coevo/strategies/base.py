@@ -36,6 +36,10 @@ State = dict[str, "np.ndarray | float | int | str"]
 
 STATE_VERSION = 1
 
+MAX_POPSIZE = 10_000
+"""The most solutions a generation may ask (λ): beyond, one generation's genomes and
+episodes outgrow a machine's memory (λ = 3·10⁵ of the Ant's 744 genes was OOM-killed)."""
+
 
 def nonfinite_as_worst(values: np.ndarray) -> np.ndarray:
     """Return a float64 copy of ``values`` (shape ``(n,)``) with every non-finite

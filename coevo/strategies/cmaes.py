@@ -48,10 +48,14 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from coevo.strategies.base import Optimizer, State
+from coevo.strategies.base import MAX_POPSIZE, Optimizer, State
 
 _MANAGED_OPTIONS = frozenset({"seed", "randn", "popsize", "verbose", "verb_disp", "verb_log",
-                              "verb_plot", "verb_filenameprefix", "verb_append"})
+                              "verb_plot", "verb_filenameprefix", "verb_append", "signals_filename"})
+_WORDS = {"CMA_const_trace": {"arithm", "geom", "aeig", "geig"}, "CMA_elitist": {"initial"}}
+"""The string values of options pycma takes as words; every other string it would
+``eval`` (pycma's options are expressions such as ``"3 * N"``), which coevo never does
+with a config's strings: give numbers or true/false instead."""
 
 # Sub-objects of the ES whose numeric attributes make up its state (besides _ES_ATTRS).
 _PARTS = ("sm", "adapt_sigma", "sigma_vec", "best", "best.last", "fit", "_stoptolxstagnation",
@@ -74,22 +78,38 @@ class CMAESConfig(BaseModel):
     model_config = ConfigDict(allow_inf_nan=False, extra="forbid", frozen=True)
 
     kind: Literal["cmaes"] = "cmaes"
-    sigma0: float = Field(0.01, gt=0, description="initial step size σ, genome units")
+    sigma0: float = Field(0.01, gt=0, le=1e3, description="initial step size σ, genome units")
     popsize: int | None = Field(
-        None, ge=3, description="λ, solutions per generation; None: pycma's 4 + ⌊3 ln d⌋"
+        None, ge=3, le=MAX_POPSIZE, description=f"λ, solutions per generation, at most {MAX_POPSIZE}; "
+        "None: pycma's 4 + ⌊3 ln d⌋"
     )
     options: dict[str, bool | int | float | str] = Field(
         default_factory=dict,
-        description="further pycma options by name (e.g. {'CMA_diagonal': True}); "
-        "seeding, popsize and output are managed by the adapter",
+        description="further pycma options by their exact names (e.g. {'CMA_diagonal': True}), numbers or "
+        "true/false (strings only where pycma takes a word, e.g. CMA_const_trace = 'geom'); "
+        "seeding, popsize, output and pycma's signals file are managed by the adapter",
     )
 
     @field_validator("options")
     @classmethod
-    def _not_managed(cls, options: dict[str, Any]) -> dict[str, Any]:
+    def _pycma_options(cls, options: dict[str, Any]) -> dict[str, Any]:
         clash = sorted(set(options) & _MANAGED_OPTIONS)
         if clash:
             raise ValueError(f"pycma options {clash} are set by the adapter, not by options")
+        if options:
+            import cma
+
+            known = cma.CMAOptions()
+            for key, value in options.items():
+                if key not in known:
+                    import difflib
+
+                    near = difflib.get_close_matches(key, list(known), n=3)
+                    raise ValueError(f"{key[:80]!r} is not a pycma option" + (f" (similar: {', '.join(near)})" if near else ""))
+                if isinstance(value, str) and value not in _WORDS.get(key, ()):
+                    words = _WORDS.get(key)
+                    raise ValueError(f"{key}: {value[:80]!r}: pycma would evaluate this string; give a number or "
+                                     f"true/false" + (f", or one of {sorted(words)}" if words else ""))
         return options
 
 
@@ -102,8 +122,9 @@ def pycma_seed(seed: int | np.random.SeedSequence) -> int:
 
 def pycma_options(config: CMAESConfig) -> dict[str, Any]:
     """The pycma options the adapter uses, without the seeding (``seed``/``randn``):
-    quiet, no files, ``popsize`` if set, then ``config.options``."""
-    opts: dict[str, Any] = {"verbose": -9, "verb_disp": 0, "verb_log": 0}
+    quiet, no files written or read, ``popsize`` if set, then ``config.options``."""
+    opts: dict[str, Any] = {"verbose": -9, "verb_disp": 0, "verb_log": 0,
+                            "signals_filename": ""}  # else pycma reads options from ./cma_signals.in
     if config.popsize is not None:
         opts["popsize"] = config.popsize
     opts.update(config.options)
@@ -133,7 +154,14 @@ class CMAES(Optimizer):
         self.x0 = np.array(x0, dtype=np.float64).reshape(-1)
         self._random = np.random.RandomState(cma_seed)
         opts = dict(pycma_options(config), seed=math.nan, randn=self._random.randn)
-        self.es = cma.CMAEvolutionStrategy(self.x0, config.sigma0, opts)
+        try:
+            self.es = cma.CMAEvolutionStrategy(self.x0, config.sigma0, opts)
+        except (ValueError, TypeError, AssertionError, ZeroDivisionError) as exc:  # e.g. CMA_mu above popsize
+            first = str(exc).strip().splitlines()[0][:200] if str(exc).strip() else type(exc).__name__
+            raise ValueError(f"optimizer.options: pycma refuses them ({first})") from None
+        mu = getattr(self.es.sp.weights, "mu", 1)
+        if not 1 <= mu <= self.es.popsize:  # pycma would refuse it only at the first tell
+            raise ValueError(f"optimizer.options: CMA_mu must be 1..popsize ({self.es.popsize}), got {mu}")
         super().__init__(self.es.N, self.es.popsize)
 
     @property

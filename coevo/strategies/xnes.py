@@ -51,7 +51,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from coevo.strategies.base import (
-    Optimizer, State, mirrored_popsize, rng_from_str, rng_state_to_str, standard_normal_samples,
+    MAX_POPSIZE, Optimizer, State, mirrored_popsize, rng_from_str, rng_state_to_str, standard_normal_samples,
 )
 
 RENORMALISE_EVERY = 100
@@ -65,7 +65,9 @@ class XNESConfig(BaseModel):
 
     kind: Literal["xnes"] = "xnes"
     sigma0: float = Field(0.01, gt=0, le=1e3, description="initial step size σ, genome units")
-    popsize: int | None = Field(None, ge=2, description="λ, solutions per generation; None: 4 + ⌊3 ln d⌋")
+    popsize: int | None = Field(
+        None, ge=2, le=MAX_POPSIZE, description=f"λ, solutions per generation, at most {MAX_POPSIZE}; None: 4 + ⌊3 ln d⌋"
+    )
     eta_mu: float = Field(1.0, gt=0, le=10, description="learning rate of the mean η_μ (dimensionless)")
     eta_sigma: float | None = Field(
         None, gt=0, le=10, description="learning rate of σ, η_σ; None: (9 + 3 ln d)/(5 d √d)"

@@ -56,9 +56,9 @@ class HillsConfig(BaseModel):
         "(the size of the largest hills); larger is smoother. In [1, 1000].",
     )
     floor_height: float = Field(
-        2.4, gt=0, allow_inf_nan=False,
+        2.4, gt=0, le=1000, allow_inf_nan=False,
         description="Elevation range, metres: the highest point is exactly this far above "
-        "the lowest. Must be > 0 (use `flat` for a level floor).",
+        "the lowest. In (0, 1000] (use `flat` for a level floor).",
     )
     seed: int = Field(0, ge=0, description="Seed of the noise lattices (numpy default_rng).")
 

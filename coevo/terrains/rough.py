@@ -36,9 +36,9 @@ class RoughConfig(BaseModel):
         "at most 100 (40 m), so that the field holds several blocks.",
     )
     floor_height: float = Field(
-        0.4, gt=0, allow_inf_nan=False,
+        0.4, gt=0, le=1000, allow_inf_nan=False,
         description="Elevation range, metres: the highest block is exactly this far above "
-        "the lowest. Must be > 0 (use `flat` for a level floor).",
+        "the lowest. In (0, 1000] (use `flat` for a level floor).",
     )
     seed: int = Field(0, ge=0, description="Seed of the block heights (numpy default_rng).")
 
