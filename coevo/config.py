@@ -159,6 +159,13 @@ class TrainingConfig(_Model):
             raise ValueError("an empty list; give terrain specs, or leave it unset to train on the suite")
         return terrains
 
+    @field_validator("validation_terrains")
+    @classmethod
+    def _some_validation_terrains(cls, terrains: list[str] | None) -> list[str] | None:
+        if terrains is not None and not terrains:
+            raise ValueError("an empty list; give terrain specs, or leave it unset (None: V = E or validation_suite)")
+        return terrains
+
     @model_validator(mode="after")
     def _checks(self) -> "TrainingConfig":
         if self.suite is None and not self.terrains:

@@ -113,7 +113,10 @@ def load_run_config(run_dir: Path, overrides: list[str] | None = None, what: str
     cfg_path = Path(run_dir) / CONFIG_FILE
     if not cfg_path.is_file():
         raise ConfigError(f"{what + ' ' if what else ''}{run_dir}: not a run directory (no {CONFIG_FILE})")
-    return load_config(base=read_config_file(cfg_path), overrides=overrides)
+    saved = read_config_file(cfg_path)
+    if not saved:  # an emptied file would silently mean every default: not this run's config
+        raise ConfigError(f"{what + ' ' if what else ''}{cfg_path}: empty; a run's {CONFIG_FILE} holds its whole config")
+    return load_config(base=saved, overrides=overrides)
 
 
 @dataclass(frozen=True)

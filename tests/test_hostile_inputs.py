@@ -413,3 +413,38 @@ def test_sweep_out_must_be_new_empty_or_a_sweep(tmp_path, content, needle):
     p = coevo("sweep", str(tmp_path / "s.toml"), "--out", str(out), check=False)
     assert needle in one_line(p)
     assert sorted(x.name for x in out.iterdir()) == sorted(content)
+
+
+def test_workers_that_keep_dying_end_a_command_in_one_line(capsys):
+    import typer
+
+    from coevo.cli._errors import user_errors, write_errors
+    from coevo.evaluation.contract import WorkersDied
+
+    for guard in (write_errors, user_errors):
+        with pytest.raises(typer.Exit) as exc:
+            with guard():
+                raise WorkersDied("an evaluation worker died 3 times on the same jobs (last exit code -9)")
+        assert exc.value.exit_code == 1
+        err = capsys.readouterr().err
+        assert err.startswith("error: an evaluation worker died 3 times") and err.count("\n") == 1
+
+
+def test_an_empty_saved_config_or_validation_list_is_refused(run_copy):
+    from coevo.config import ConfigError, load_config
+    from coevo.rundir import load_run_config
+
+    with pytest.raises(ConfigError, match="validation_terrains: an empty list"):
+        load_config(None, ["training.validation_terrains=[]"])
+    (run_copy / "config.yaml").write_text("")
+    with pytest.raises(ConfigError, match="config.yaml: empty"):
+        load_run_config(run_copy)
+
+
+def test_compare_json_is_json_without_nan(finished):
+    def no_constants(name):
+        raise AssertionError(f"{name} is not JSON")
+
+    p = coevo("compare", str(finished), "--no-evaluate", "--json")
+    doc = json.loads(p.stdout, parse_constant=no_constants)
+    assert doc["runs"][0]["suites"]["test"]["mean"] is None

@@ -12,6 +12,7 @@ import typer
 
 from coevo.errors import ArgumentError
 from coevo.evaluation.backends import BackendUnavailable
+from coevo.evaluation.contract import WorkersDied
 
 EXIT_BAD_INPUT = 2
 
@@ -30,6 +31,8 @@ def user_errors() -> Iterator[None]:
         yield
     except ArgumentError as exc:  # the library names the argument; here it is a flag
         raise fail(exc.as_flag()) from None
+    except WorkersDied as exc:  # a worker that cannot start, or dies again and again: one line
+        raise fail(str(exc), code=1) from None
     except (ValueError, FileNotFoundError, FileExistsError, NotADirectoryError, KeyError, BackendUnavailable) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         raise fail(str(msg)) from None
@@ -46,6 +49,8 @@ def write_errors() -> Iterator[None]:
         yield
     except OSError as exc:
         raise fail(_os_error(exc) + " (what was saved before is intact)") from None
+    except WorkersDied as exc:  # killed workers: the run's last checkpoint stands, --resume continues it
+        raise fail(f"{exc} (what was saved before is intact)", code=1) from None
 
 
 def writable_dir(path: Path, label: str) -> Path:

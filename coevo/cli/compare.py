@@ -94,8 +94,8 @@ def compare(
     arms = _arms(rows, suites)
     label = {"train": "interpolation", "test": "extrapolation"}
     if as_json:
-        typer.echo(json.dumps({"suites": suites, "runs": rows, **({"arms": arms} if arms else {})}, indent=1,
-                              allow_nan=True))
+        doc = {"suites": suites, "runs": rows, **({"arms": arms} if arms else {})}
+        typer.echo(json.dumps(_json_safe(doc), indent=1, allow_nan=False))  # NaN is not JSON: null
         return
     from rich.console import Console
     from rich.table import Table
@@ -129,6 +129,19 @@ def compare(
                         for s in suites])
         c.print(a)
         c.print("per arm: the mean ± std over its runs (seeds) of each run's value")
+
+
+def _json_safe(value):
+    """``value`` with every non-finite float (a suite with no score: NaN) as None."""
+    import math
+
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    return value
 
 
 def _expand_sweeps(paths: list[Path]) -> list[tuple[Path, str | None]]:

@@ -41,7 +41,7 @@ from multiprocessing import connection as mp_connection
 from typing import Any, Sequence
 
 from coevo.evaluation.batch_worker import STOP, Worker, clear_caches, raise_error
-from coevo.evaluation.contract import RETRIES, Job, worker_count
+from coevo.evaluation.contract import RETRIES, Job, WorkersDied, worker_count
 
 class BatchPool:
     """Episodes on ``processes`` worker processes, each a one-thread ``BatchEvaluator``
@@ -274,7 +274,7 @@ class _Map:
         for i in todo:
             self.deaths[i] += 1
             if self.deaths[i] > RETRIES:
-                raise RuntimeError(
+                raise WorkersDied(
                     f"an evaluation worker died {self.deaths[i]} times on the same jobs (last exit code {code})"
                 )
         self._free(w)

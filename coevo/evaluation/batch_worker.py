@@ -13,6 +13,7 @@ import signal
 import traceback
 from typing import Any
 
+from coevo.evaluation.contract import WorkersDied
 from coevo.evaluation.pool import die_with_parent, parent_token
 
 
@@ -158,7 +159,7 @@ class Worker:
         if reply is None:
             hint = ("; a script that evaluates on worker processes must guard its top level with "
                     "if __name__ == '__main__': (spawned workers import it)") if self.proc.exitcode == 1 else ""
-            raise RuntimeError(f"an evaluation worker died while starting (exit code {self.proc.exitcode}){hint}")
+            raise WorkersDied(f"an evaluation worker died while starting (exit code {self.proc.exitcode}){hint}")
         raise_error(reply)
 
     def recv(self) -> tuple | None:

@@ -92,6 +92,11 @@ def invalid_model_result() -> EpisodeResult:
     return EpisodeResult(total_return=-np.inf, steps=0, reason=INVALID_MODEL, reward_terms={}, final_x=0.0)
 
 
+class WorkersDied(RuntimeError):
+    """Evaluation workers died more often than `RETRIES` allows on the same jobs (or one
+    died while starting): the message is one line, which the CLI prints as it is."""
+
+
 RETRIES = 2
 """The one retry policy: the jobs a worker (process or Ray actor) had not returned
 when it died are run again, from their start, on a fresh one, at most this many

@@ -17,7 +17,7 @@ from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Callable, Sequence
 
-from coevo.evaluation.contract import RETRIES, EpisodeResult, Job, invalid_model_result
+from coevo.evaluation.contract import RETRIES, EpisodeResult, Job, WorkersDied, invalid_model_result
 
 
 def run_job(job: Job) -> EpisodeResult:
@@ -113,7 +113,7 @@ class LocalEvaluator:
             except BrokenProcessPool as exc:  # a worker died (killed, out of memory): a fresh pool, every job again
                 self.close()
                 if attempt == RETRIES:
-                    raise RuntimeError(f"an evaluation worker died {RETRIES + 1} times on the same jobs") from exc
+                    raise WorkersDied(f"an evaluation worker died {RETRIES + 1} times on the same jobs") from exc
         raise AssertionError("unreachable")
 
     def close(self) -> None:

@@ -29,7 +29,7 @@ import socket
 from collections import deque
 from typing import Any, Callable, Sequence
 
-from coevo.evaluation.contract import RETRIES, EpisodeResult, Evaluator, Job
+from coevo.evaluation.contract import RETRIES, EpisodeResult, Evaluator, Job, WorkersDied
 
 INSTALL_HINT = 'the ray backend needs Ray: pip install "coevo[ray]"'
 
@@ -234,7 +234,7 @@ class RayEvaluator:
                     self._replace(slot)  # also when giving up: the evaluator stays usable
                     if failures[c] > self.max_retries:
                         r = chunks[c]
-                        raise RuntimeError(
+                        raise WorkersDied(
                             f"ray backend: jobs {r.start}..{r.stop - 1} failed on {failures[c]} actors in a row "
                             f"(max_retries={self.max_retries}); last error: {type(exc).__name__}: {_first_line(exc)}"
                         ) from exc
