@@ -238,6 +238,8 @@ class ConfigArgumentError(ConfigError, ArgumentError):
 
 def format_validation_error(err: ValidationError) -> str:
     """One line per problem, the first one first: ``field.path: message (got value)``."""
+    from coevo.config_checks import quoted
+
     lines = []
     for e in err.errors():
         loc = ".".join(str(p) for p in e["loc"] if not (isinstance(p, str) and p in _UNION_TAGS))
@@ -247,26 +249,9 @@ def format_validation_error(err: ValidationError) -> str:
         if e["type"] == "extra_forbidden":
             msg = "unknown key"
         got = e.get("input")
-        shown = "" if e["type"] in ("extra_forbidden", "missing") or isinstance(got, dict) else f" (got {_quoted(got)})"
+        shown = "" if e["type"] in ("extra_forbidden", "missing") or isinstance(got, dict) else f" (got {quoted(got)})"
         lines.append(f"{loc or 'config'}: {msg}{shown}")
     return lines[0] if len(lines) == 1 else lines[0] + f" (and {len(lines) - 1} more problem(s))"
-
-
-QUOTE_LIMIT = 80
-"""Characters of a bad value an error line quotes at most."""
-
-
-def _quoted(value: Any) -> str:
-    """``repr(value)`` cut to `QUOTE_LIMIT` characters (a huge value never fills the
-    terminal; the repr of a deep or self-similar value is not even built whole)."""
-    import reprlib
-
-    r = reprlib.Repr()
-    r.maxstring = r.maxother = QUOTE_LIMIT
-    r.maxlist = r.maxtuple = r.maxdict = 8
-    r.maxlevel = 3
-    text = r.repr(value)
-    return text if len(text) <= QUOTE_LIMIT else text[: QUOTE_LIMIT - 3] + "..."
 
 
 def _union_members(union: Any) -> dict[str, type[BaseModel]]:
@@ -362,63 +347,6 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
     return data
 
 
-MAX_CONFIG_BYTES = 1_000_000
-"""The largest config file read (the study's whole config is under 1 kB)."""
-MAX_CONFIG_VALUES = 100_000
-"""The most values (keys, list items, scalars) a config may expand to: a YAML alias
-bomb of a few hundred bytes expands to billions, which nothing may walk."""
-
-
-def _count_values(doc: Any, limit: int) -> int:
-    """How many values ``doc`` holds counting shared (aliased) parts every time they
-    occur, up to ``limit + 1`` (so the walk is bounded however large the expansion)."""
-    count, stack = 0, [doc]
-    while stack:
-        node = stack.pop()
-        count += 1
-        if count > limit:
-            break
-        if isinstance(node, dict):
-            stack.extend(node.values())
-            count += len(node)
-        elif isinstance(node, (list, tuple)):
-            stack.extend(node)
-    return count
-
-
-def _yaml_loader() -> type:
-    """PyYAML's safe loader that also refuses a mapping with the same key twice (the
-    second would silently win) and more than 100 aliases."""
-    import yaml
-
-    class Loader(yaml.SafeLoader):
-        aliases = 0
-
-        def compose_node(self, parent, index):  # noqa: ANN001
-            if self.check_event(yaml.AliasEvent):
-                self.aliases += 1
-                if self.aliases > 100:
-                    raise yaml.YAMLError("more than 100 aliases (*name): not a config file")
-            return super().compose_node(parent, index)
-
-        def construct_mapping(self, node, deep=False):  # noqa: ANN001
-            seen: set = set()
-            for key_node, _ in node.value:
-                if key_node.tag == "tag:yaml.org,2002:merge":
-                    continue
-                key = self.construct_object(key_node, deep=True)
-                try:
-                    duplicate = key in seen
-                    seen.add(key)
-                except TypeError:  # an unhashable key: the constructor refuses it
-                    continue
-                if duplicate:
-                    raise yaml.YAMLError(f"key {_quoted(key)} given twice (line {key_node.start_mark.line + 1})")
-            return super().construct_mapping(node, deep)
-
-    return Loader
-
-
 def read_config_file(path: Path) -> dict[str, Any]:
     """A TOML (``.toml``) or YAML (``.yaml``/``.yml``) file as a dict; a file larger
     than `MAX_CONFIG_BYTES`, YAML keys given twice or an expansion beyond
@@ -428,6 +356,8 @@ def read_config_file(path: Path) -> dict[str, Any]:
         raise ConfigArgumentError("config", f"{path}: a directory, not a config file")
     if not path.is_file():
         raise ConfigArgumentError("config", f"{path}: no such file")
+    from coevo.config_checks import MAX_CONFIG_BYTES, MAX_CONFIG_VALUES, count_values, yaml_loader
+
     with open(path, "rb") as f:
         raw = f.read(MAX_CONFIG_BYTES + 1)
     if len(raw) > MAX_CONFIG_BYTES:
@@ -444,7 +374,7 @@ def read_config_file(path: Path) -> dict[str, Any]:
         elif path.suffix in (".yaml", ".yml"):
             import yaml
 
-            data = yaml.load(text, Loader=_yaml_loader()) or {}  # noqa: S506 (a SafeLoader)
+            data = yaml.load(text, Loader=yaml_loader()) or {}  # noqa: S506 (a SafeLoader)
         else:
             raise ConfigArgumentError("config", f"{path}: expected a .toml, .yaml or .yml file")
     except ConfigError:
@@ -454,59 +384,10 @@ def read_config_file(path: Path) -> dict[str, Any]:
         raise ConfigArgumentError("config", f"{path}: cannot parse: {first}") from None
     if not isinstance(data, dict):
         raise ConfigArgumentError("config", f"{path}: the top level must be a table of keys")
-    if _count_values(data, MAX_CONFIG_VALUES) > MAX_CONFIG_VALUES:
+    if count_values(data, MAX_CONFIG_VALUES) > MAX_CONFIG_VALUES:
         raise ConfigArgumentError("config", f"{path}: expands to more than {MAX_CONFIG_VALUES} values "
                                   "(YAML aliases?); not a config file")
     return data
-
-
-def _numeric(annotation: Any) -> bool:
-    """Whether a field's annotation takes numbers only (``int``, ``float``, optional)."""
-    import typing
-
-    if annotation in (int, float):
-        return True
-    args = [a for a in typing.get_args(annotation) if a is not type(None)]
-    if typing.get_origin(annotation) is typing.Annotated:
-        return _numeric(args[0])
-    if typing.get_origin(annotation) in (typing.Union, getattr(__import__("types"), "UnionType", None)):
-        return bool(args) and all(_numeric(a) for a in args)
-    return False
-
-
-def _models_in(annotation: Any) -> list[type[BaseModel]]:
-    import typing
-
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return [annotation]
-    return [m for a in typing.get_args(annotation) for m in _models_in(a)]
-
-
-def _refuse_bools_for_numbers(data: Any, model: type[BaseModel], path: str = "") -> None:
-    """pydantic reads ``true`` as 1 for a number; a config's ``generations = true`` (or
-    YAML's ``yes``) is a mistake, refused here naming the field (ConfigError)."""
-    import typing
-
-    if not isinstance(data, dict):
-        return
-    for key, value in data.items():
-        field = model.model_fields.get(key) if isinstance(key, str) else None
-        if field is None:
-            continue
-        where, ann = f"{path}{key}", field.annotation
-        items = list(enumerate(value)) if isinstance(value, (list, tuple)) else []
-        args = typing.get_args(ann)
-        if isinstance(value, bool) and _numeric(ann):
-            raise ConfigError(f"{where}: expected a number, not {str(value).lower()} (true/false, yes/no are booleans)")
-        for k, item in items:  # tuple[float, float], list[int]: each item
-            inner = args[min(k, len(args) - 1)] if args and typing.get_origin(ann) in (tuple, list) else None
-            if isinstance(item, bool) and inner is not None and _numeric(inner):
-                raise ConfigError(f"{where}[{k}]: expected a number, not {str(item).lower()}")
-        models = _models_in(ann)
-        if isinstance(value, dict) and models:
-            chosen = [m for m in models if "kind" in m.model_fields and m.model_fields["kind"].default == value.get("kind")]
-            _refuse_bools_for_numbers(value, (chosen or models)[0] if len(models) == 1 or chosen else models[0],
-                                      where + ".")
 
 
 def load_config(
@@ -534,34 +415,17 @@ def load_config(
         if isinstance(data.get(section), dict):
             data[section].setdefault("kind", default_kind[section])
     _switch_kinds(data, before, overrides)
-    _refuse_bools_for_numbers(data, RunConfig)
+    from coevo.config_checks import bool_for_number, check_terrains
+
     try:
+        bool_for_number(data, RunConfig)
         config = RunConfig.model_validate(data)
+        check_terrains(config.training)
     except ValidationError as err:
         raise ConfigError(format_validation_error(err)) from None
-    check_terrains(config)
+    except ValueError as exc:  # the checks' one line, naming the field
+        raise ConfigError(str(exc)) from None
     return config
-
-
-def check_terrains(config: RunConfig) -> None:
-    """Every terrain spec and suite name of ``config.training`` parses (ConfigError
-    naming the field), checked without generating a height field, so a bad spec is
-    refused before any run directory, worker or model exists."""
-    from coevo.terrains.spec import to_config
-    from coevo.terrains.suites import get_suite
-
-    t = config.training
-    for field, suite, specs in (("", t.suite, t.terrains), ("validation_", t.validation_suite, t.validation_terrains)):
-        try:
-            if suite is not None:
-                where = f"training.{field}suite"
-                get_suite(suite)
-            for k, spec in enumerate(specs or []):
-                where = f"training.{field}terrains[{k}]"
-                to_config(spec)
-        except (ValueError, KeyError) as exc:
-            msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-            raise ConfigError(f"{where}: {' '.join(str(msg).split())[:300]}") from None
 
 
 def dump_config(config: RunConfig) -> str:
