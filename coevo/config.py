@@ -189,6 +189,13 @@ class TrainingConfig(_Model):
             raise ValueError("an empty list; give terrain specs, or leave it unset to train on the suite")
         return terrains
 
+    @field_validator("validation_terrains")
+    @classmethod
+    def _some_validation_terrains(cls, terrains: list[str] | None) -> list[str] | None:
+        if terrains is not None and not terrains:
+            raise ValueError("an empty list; give terrain specs, or leave it unset (None: V = E or validation_suite)")
+        return terrains
+
     @model_validator(mode="after")
     def _checks(self) -> "TrainingConfig":
         if self.suite is None and not self.terrains:
@@ -265,6 +272,8 @@ class ConfigArgumentError(ConfigError, ArgumentError):
 
 def format_validation_error(err: ValidationError) -> str:
     """One line per problem, the first one first: ``field.path: message (got value)``."""
+    from coevo.config_checks import quoted
+
     lines = []
     for e in err.errors():
         loc = ".".join(str(p) for p in e["loc"] if not (isinstance(p, str) and p in _UNION_TAGS))
@@ -274,7 +283,7 @@ def format_validation_error(err: ValidationError) -> str:
         if e["type"] == "extra_forbidden":
             msg = "unknown key"
         got = e.get("input")
-        shown = "" if e["type"] in ("extra_forbidden", "missing") or isinstance(got, dict) else f" (got {got!r})"
+        shown = "" if e["type"] in ("extra_forbidden", "missing") or isinstance(got, dict) else f" (got {quoted(got)})"
         lines.append(f"{loc or 'config'}: {msg}{shown}")
     return lines[0] if len(lines) == 1 else lines[0] + f" (and {len(lines) - 1} more problem(s))"
 
@@ -373,14 +382,22 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
 
 
 def read_config_file(path: Path) -> dict[str, Any]:
-    """A TOML (``.toml``) or YAML (``.yaml``/``.yml``) file as a dict."""
+    """A TOML (``.toml``) or YAML (``.yaml``/``.yml``) file as a dict; a file larger
+    than `MAX_CONFIG_BYTES`, YAML keys given twice or an expansion beyond
+    `MAX_CONFIG_VALUES` values are refused (ConfigArgumentError, one line)."""
     path = Path(path)
     if path.is_dir():
         raise ConfigArgumentError("config", f"{path}: a directory, not a config file")
     if not path.is_file():
         raise ConfigArgumentError("config", f"{path}: no such file")
+    from coevo.config_checks import MAX_CONFIG_BYTES, MAX_CONFIG_VALUES, count_values, yaml_loader
+
+    with open(path, "rb") as f:
+        raw = f.read(MAX_CONFIG_BYTES + 1)
+    if len(raw) > MAX_CONFIG_BYTES:
+        raise ConfigArgumentError("config", f"{path}: larger than {MAX_CONFIG_BYTES} bytes; not a config file")
     try:
-        text = path.read_bytes().decode("utf-8-sig")  # a UTF-8 byte-order mark is dropped
+        text = raw.decode("utf-8-sig")  # a UTF-8 byte-order mark is dropped
     except UnicodeDecodeError:
         raise ConfigArgumentError("config", f"{path}: not UTF-8 text (a binary or UTF-16 file?)") from None
     try:
@@ -391,16 +408,19 @@ def read_config_file(path: Path) -> dict[str, Any]:
         elif path.suffix in (".yaml", ".yml"):
             import yaml
 
-            data = yaml.safe_load(text) or {}
+            data = yaml.load(text, Loader=yaml_loader()) or {}  # noqa: S506 (a SafeLoader)
         else:
             raise ConfigArgumentError("config", f"{path}: expected a .toml, .yaml or .yml file")
     except ConfigError:
         raise
     except Exception as exc:  # parser errors: one line
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        first = " ".join(str(exc).split())[:200] if str(exc).strip() else type(exc).__name__
         raise ConfigArgumentError("config", f"{path}: cannot parse: {first}") from None
     if not isinstance(data, dict):
         raise ConfigArgumentError("config", f"{path}: the top level must be a table of keys")
+    if count_values(data, MAX_CONFIG_VALUES) > MAX_CONFIG_VALUES:
+        raise ConfigArgumentError("config", f"{path}: expands to more than {MAX_CONFIG_VALUES} values "
+                                  "(YAML aliases?); not a config file")
     return data
 
 
@@ -429,10 +449,17 @@ def load_config(
         if isinstance(data.get(section), dict):
             data[section].setdefault("kind", default_kind[section])
     _switch_kinds(data, before, overrides)
+    from coevo.config_checks import bool_for_number, check_terrains
+
     try:
-        return RunConfig.model_validate(data)
+        bool_for_number(data, RunConfig)
+        config = RunConfig.model_validate(data)
+        check_terrains(config.training)
     except ValidationError as err:
         raise ConfigError(format_validation_error(err)) from None
+    except ValueError as exc:  # the checks' one line, naming the field
+        raise ConfigError(str(exc)) from None
+    return config
 
 
 def dump_config(config: RunConfig) -> str:

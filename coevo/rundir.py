@@ -23,6 +23,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import re
 import sys
 from datetime import datetime, timezone
 from dataclasses import dataclass
@@ -54,6 +55,22 @@ class RunLocked(ValueError):
     """Another process is writing this run directory (one line)."""
 
 
+class LinkRefused(ValueError):
+    """A run file is a symbolic link: coevo never writes through one (one line)."""
+
+
+def open_no_follow(path: Path, flags: int, mode: int = 0o644) -> int:
+    """``os.open(path, flags | O_NOFOLLOW)``: a file descriptor of ``path`` itself,
+    never of what a symbolic link there points to (`LinkRefused` naming the file)."""
+    try:
+        return os.open(path, flags | os.O_NOFOLLOW | getattr(os, "O_CLOEXEC", 0), mode)
+    except OSError as exc:
+        if os.path.islink(path):
+            raise LinkRefused(f"{path}: a symbolic link; coevo writes its files in place, never through a link "
+                              "(remove the link)") from None
+        raise exc from None
+
+
 class RunLock:
     """``with RunLock(run_dir): ...`` holds an exclusive lock on ``run_dir/.lock``."""
 
@@ -65,7 +82,7 @@ class RunLock:
         import fcntl
 
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        fd = open_no_follow(self.path, os.O_RDWR | os.O_CREAT)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -100,7 +117,10 @@ def load_run_config(run_dir: Path, overrides: list[str] | None = None, what: str
     if not cfg_path.is_file():
         raise ConfigError(f"{what + ' ' if what else ''}{run_dir}: not a run directory (no {CONFIG_FILE})")
     check_run_plugins(run_dir, what)  # a plugin the run was made with and is missing: one line
-    return load_config(base=read_config_file(cfg_path), overrides=overrides)
+    saved = read_config_file(cfg_path)
+    if not saved:  # an emptied file would silently mean every default: not this run's config
+        raise ConfigError(f"{what + ' ' if what else ''}{cfg_path}: empty; a run's {CONFIG_FILE} holds its whole config")
+    return load_config(base=saved, overrides=overrides)
 
 
 @dataclass(frozen=True)
@@ -140,16 +160,24 @@ def check_new_run_dir(run_dir: Path, what: str = "") -> None:
                               f"{', ...' if len(other) > 3 else ''}); choose a new or empty directory")
 
 
+_TEMP = re.compile(r"^\.(?P<name>[^/]+)\.[a-z0-9_]+\.tmp$")
+"""``archive.atomic_write_bytes``'s temp files: ``.<name>.`` + mkstemp's random characters + ``.tmp``."""
+
+
 def _temp_file(name: str) -> bool:
-    return name.startswith(".") and name.endswith(".tmp")
+    """Whether ``name`` is the temp file of an atomic write of one of coevo's run files
+    (a user's ``.notes.tmp`` is not)."""
+    m = _TEMP.match(name)
+    return m is not None and (m["name"] in RUN_FILES or m["name"].startswith("evaluation-")
+                              and m["name"].endswith(".json"))
 
 
 def clean_stale_temp_files(run_dir: Path) -> list[str]:
-    """Remove the temp files of atomic writes (``.<name>.*.tmp``) a kill left; the
-    caller holds the run's lock, so none of them is being written."""
+    """Remove the temp files of atomic writes of run files (``.<name>.XXXXXXXX.tmp``)
+    a kill left; the caller holds the run's lock, so none of them is being written."""
     removed = []
     for p in Path(run_dir).iterdir():
-        if p.is_file() and _temp_file(p.name):
+        if not p.is_symlink() and p.is_file() and _temp_file(p.name):
             p.unlink()
             removed.append(p.name)
     return removed
@@ -163,10 +191,14 @@ def metrics_line(record: dict[str, Any]) -> str:
 def append_line(path: Path, line: str) -> None:
     """Append ``line`` to ``path``, flushed and fsynced (a kill leaves at most the last
     line cut, which a resume rewrites: ``coevo.checkpoint.records_before``)."""
-    with open(path, "a") as f:
+    with os.fdopen(open_no_follow(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT), "a") as f:
         f.write(line)
         f.flush()
         os.fsync(f.fileno())
+
+
+METRICS_COUNTS = ("generation", "total_evaluations", "total_env_steps")
+"""The counts every ``metrics.jsonl`` record holds (what ``compare`` reads of a run)."""
 
 
 def read_metrics(run_dir: Path) -> list[dict[str, Any]]:
@@ -181,11 +213,19 @@ def read_metrics(run_dir: Path) -> list[dict[str, Any]]:
         if not line.strip():
             continue
         try:
-            out.append(json.loads(line))
-        except ValueError:
+            record = json.loads(line)
+        except (ValueError, RecursionError):
             if k == len(lines) - 1:
                 break
             raise ValueError(f"{path}: line {k + 1} is not JSON") from None
+        if not isinstance(record, dict):
+            raise ValueError(f"{path}: line {k + 1} is not a record (a JSON object)")
+        for key in METRICS_COUNTS:
+            v = record.get(key)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ValueError(f"{path}: line {k + 1}: {key!r} must be an integer >= 0"
+                                 + (" (missing)" if key not in record else f" (got {str(v)[:40]!r})"))
+        out.append(record)
     return out
 
 
@@ -242,12 +282,18 @@ def provenance(argv: list[str] | None = None) -> dict[str, Any]:
 
 
 def read_provenance(run_dir: Path) -> list[dict[str, Any]]:
-    """The records of ``run_dir/provenance.json`` (first: the start), [] if none."""
+    """The records of ``run_dir/provenance.json`` (first: the start), [] if none or
+    unreadable; a document that is not a list of records with ``versions`` is a
+    ValueError naming the file."""
+    path = Path(run_dir) / PROVENANCE_FILE
     try:
-        doc = json.loads((Path(run_dir) / PROVENANCE_FILE).read_text())
-    except (OSError, ValueError):
+        doc = json.loads(path.read_text())
+    except (OSError, ValueError, RecursionError):
         return []
-    return doc if isinstance(doc, list) else []
+    if not isinstance(doc, list) or not all(isinstance(r, dict) and isinstance(r.get("versions"), dict) for r in doc):
+        raise ValueError(f"{path}: not a list of provenance records (objects with 'versions'); "
+                         "move it away to continue without the record")
+    return doc
 
 
 def record_provenance(run_dir: Path, argv: list[str] | None = None) -> dict[str, Any]:

@@ -92,6 +92,11 @@ def invalid_model_result() -> EpisodeResult:
     return EpisodeResult(total_return=-np.inf, steps=0, reason=INVALID_MODEL, reward_terms={}, final_x=0.0)
 
 
+class WorkersDied(RuntimeError):
+    """Evaluation workers died more often than `RETRIES` allows on the same jobs (or one
+    died while starting): the message is one line, which the CLI prints as it is."""
+
+
 RETRIES = 2
 """The one retry policy: the jobs a worker (process or Ray actor) had not returned
 when it died are run again, from their start, on a fresh one, at most this many
@@ -114,6 +119,15 @@ def usable_cpus() -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux
         return os.cpu_count() or 1
+
+
+def capped_workers(workers: int) -> tuple[int, str | None]:
+    """``workers`` capped at the usable CPUs (more local workers only contend), and the
+    line that says so when it was capped (None otherwise); 0 stays 0 (one per CPU)."""
+    cpus = usable_cpus()
+    if workers > cpus:
+        return cpus, f"--workers {workers}: capped at {cpus}, the CPUs this process may run on"
+    return workers, None
 
 
 def worker_count(workers: int) -> int:

@@ -27,13 +27,16 @@ counters; every numeric attribute of the covariance sampler (``C``, ``B``,
 ``D``, the lazy eigendecomposition's counters), of the step-size adaptation
 (CSA path ``ps``, ...), of the diagonal decoding, of pycma's best-so-far, of its
 fitness history ``fit`` (used by its termination criteria) and of the
-tolx-stagnation tracker; and the finalised recombination weights.
+tolx-stagnation tracker; the finalised recombination weights; and what pycma's
+``tell`` prepared for the next ``ask`` (``pop_injection_directions``: TPA's pair of
+mean-shift samples — pycma's step-size adaptation from d = 300, so the Ant's
+genome — selective mirrors, line samples).
 `CMAES.from_state` builds a fresh ES from the same ``x0``/``sigma0``/options and
 writes these back. Not restored (none affects the solutions asked): the
 wall-clock timer (restarted from the saved elapsed time), pycma's solution
 archives (empty between generations), and its caches of derived values
 (recomputed). The tests check that a resumed run asks the same solutions bit
-for bit, for the default full-covariance sampler and for ``CMA_diagonal``.
+for bit, for the default full-covariance sampler, for ``CMA_diagonal`` and with TPA.
 """
 
 from __future__ import annotations
@@ -45,10 +48,14 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from coevo.strategies.base import Optimizer, State
+from coevo.strategies.base import MAX_POPSIZE, Optimizer, State
 
 _MANAGED_OPTIONS = frozenset({"seed", "randn", "popsize", "verbose", "verb_disp", "verb_log",
-                              "verb_plot", "verb_filenameprefix", "verb_append"})
+                              "verb_plot", "verb_filenameprefix", "verb_append", "signals_filename"})
+_WORDS = {"CMA_const_trace": {"arithm", "geom", "aeig", "geig"}, "CMA_elitist": {"initial"}}
+"""The string values of options pycma takes as words; every other string it would
+``eval`` (pycma's options are expressions such as ``"3 * N"``), which coevo never does
+with a config's strings: give numbers or true/false instead."""
 
 # Sub-objects of the ES whose numeric attributes make up its state (besides _ES_ATTRS).
 _PARTS = ("sm", "adapt_sigma", "sigma_vec", "best", "best.last", "fit", "_stoptolxstagnation",
@@ -56,7 +63,11 @@ _PARTS = ("sm", "adapt_sigma", "sigma_vec", "best", "best.last", "fit", "_stopto
 _ES_ATTRS = ("mean", "mean_old", "mean_old_old", "mean_after_tell", "pc", "pc2", "pc_neg", "dC",
              "sigma", "_sigma_old", "_sigma_rescaled_by", "countiter", "countevals",
              "itereigenupdated", "count_eigen", "_isotropic_mean_shift",
-             "_isotropic_mean_shift_iteration")
+             "_isotropic_mean_shift_iteration", "number_of_injections_delivered", "_mirrormethod1_done")
+# Lists of (d,) vectors pycma's tell prepares for the next ask: TPA's two mean-shift samples
+# (step-size adaptation by two-point evaluation, pycma's default from d = 300), selective
+# mirrors, pc line samples; stored as one (k, d) array each (k may be 0).
+_PENDING = ("pop_injection_directions", "pop_injection_solutions")
 _CACHE_KEYS = frozenset({"sm._mueff", "sm._lam"})  # keys of the sampler's parameter cache (a dict)
 _PREFIX = "cma."
 
@@ -67,22 +78,38 @@ class CMAESConfig(BaseModel):
     model_config = ConfigDict(allow_inf_nan=False, extra="forbid", frozen=True)
 
     kind: Literal["cmaes"] = "cmaes"
-    sigma0: float = Field(0.01, gt=0, description="initial step size σ, genome units")
+    sigma0: float = Field(0.01, gt=0, le=1e3, description="initial step size σ, genome units")
     popsize: int | None = Field(
-        None, ge=3, description="λ, solutions per generation; None: pycma's 4 + ⌊3 ln d⌋"
+        None, ge=3, le=MAX_POPSIZE, description=f"λ, solutions per generation, at most {MAX_POPSIZE}; "
+        "None: pycma's 4 + ⌊3 ln d⌋"
     )
     options: dict[str, bool | int | float | str] = Field(
         default_factory=dict,
-        description="further pycma options by name (e.g. {'CMA_diagonal': True}); "
-        "seeding, popsize and output are managed by the adapter",
+        description="further pycma options by their exact names (e.g. {'CMA_diagonal': True}), numbers or "
+        "true/false (strings only where pycma takes a word, e.g. CMA_const_trace = 'geom'); "
+        "seeding, popsize, output and pycma's signals file are managed by the adapter",
     )
 
     @field_validator("options")
     @classmethod
-    def _not_managed(cls, options: dict[str, Any]) -> dict[str, Any]:
+    def _pycma_options(cls, options: dict[str, Any]) -> dict[str, Any]:
         clash = sorted(set(options) & _MANAGED_OPTIONS)
         if clash:
             raise ValueError(f"pycma options {clash} are set by the adapter, not by options")
+        if options:
+            import cma
+
+            known = cma.CMAOptions()
+            for key, value in options.items():
+                if key not in known:
+                    import difflib
+
+                    near = difflib.get_close_matches(key, list(known), n=3)
+                    raise ValueError(f"{key[:80]!r} is not a pycma option" + (f" (similar: {', '.join(near)})" if near else ""))
+                if isinstance(value, str) and value not in _WORDS.get(key, ()):
+                    words = _WORDS.get(key)
+                    raise ValueError(f"{key}: {value[:80]!r}: pycma would evaluate this string; give a number or "
+                                     f"true/false" + (f", or one of {sorted(words)}" if words else ""))
         return options
 
 
@@ -95,8 +122,9 @@ def pycma_seed(seed: int | np.random.SeedSequence) -> int:
 
 def pycma_options(config: CMAESConfig) -> dict[str, Any]:
     """The pycma options the adapter uses, without the seeding (``seed``/``randn``):
-    quiet, no files, ``popsize`` if set, then ``config.options``."""
-    opts: dict[str, Any] = {"verbose": -9, "verb_disp": 0, "verb_log": 0}
+    quiet, no files written or read, ``popsize`` if set, then ``config.options``."""
+    opts: dict[str, Any] = {"verbose": -9, "verb_disp": 0, "verb_log": 0,
+                            "signals_filename": ""}  # else pycma reads options from ./cma_signals.in
     if config.popsize is not None:
         opts["popsize"] = config.popsize
     opts.update(config.options)
@@ -126,7 +154,14 @@ class CMAES(Optimizer):
         self.x0 = np.array(x0, dtype=np.float64).reshape(-1)
         self._random = np.random.RandomState(cma_seed)
         opts = dict(pycma_options(config), seed=math.nan, randn=self._random.randn)
-        self.es = cma.CMAEvolutionStrategy(self.x0, config.sigma0, opts)
+        try:
+            self.es = cma.CMAEvolutionStrategy(self.x0, config.sigma0, opts)
+        except (ValueError, TypeError, AssertionError, ZeroDivisionError) as exc:  # e.g. CMA_mu above popsize
+            first = str(exc).strip().splitlines()[0][:200] if str(exc).strip() else type(exc).__name__
+            raise ValueError(f"optimizer.options: pycma refuses them ({first})") from None
+        mu = getattr(self.es.sp.weights, "mu", 1)
+        if not 1 <= mu <= self.es.popsize:  # pycma would refuse it only at the first tell
+            raise ValueError(f"optimizer.options: CMA_mu must be 1..popsize ({self.es.popsize}), got {mu}")
         super().__init__(self.es.N, self.es.popsize)
 
     @property
@@ -174,6 +209,11 @@ class CMAES(Optimizer):
                 if f"{part}.{name}" not in _CACHE_KEYS:
                     _put(state, f"{_PREFIX}{part}.{name}", value)
         state[_PREFIX + "sp.weights[]"] = np.array(es.sp.weights, dtype=np.float64)
+        for name in _PENDING:
+            state[_PREFIX + name + "[[]]"] = np.array(getattr(es, name), dtype=np.float64).reshape(-1, self.dim)
+        mirrors = getattr(es, "_indices_of_selective_mirrors", None)
+        if mirrors is not None:
+            state[_PREFIX + "_indices_of_selective_mirrors[]"] = np.array(list(mirrors), dtype=np.float64)
         return state
 
     @classmethod
@@ -195,7 +235,11 @@ class CMAES(Optimizer):
                 continue
             path, _, name = key[len(_PREFIX):].rpartition(".")
             obj = _resolve(es, path) if path else es
-            if name.endswith("[]"):  # a list of numbers, see _put
+            if name.endswith("[[]]"):  # a list of (d,) vectors, see _PENDING
+                setattr(obj, name[:-4], [np.array(row, dtype=np.float64) for row in np.asarray(value).reshape(-1, opt.dim)])
+            elif name == "_indices_of_selective_mirrors[]":
+                setattr(obj, name[:-2], [int(i) for i in np.atleast_1d(value)])
+            elif name.endswith("[]"):  # a list of numbers, see _put
                 setattr(obj, name[:-2], [float(v) for v in np.atleast_1d(value)])
             else:
                 setattr(obj, name, _like(getattr(obj, name, None), value))
@@ -220,8 +264,8 @@ def _put(state: State, key: str, value: Any) -> None:
     numbers (stored as a float array under ``key + "[]"``). Anything else (None,
     callables, caches, options) is not state and is skipped."""
     if isinstance(value, np.ndarray):
-        if value.dtype.kind in "biuf":
-            state[key] = value.copy()
+        if value.dtype.kind in "biuf":  # the memory layout kept (eigh's B is Fortran-ordered, and
+            state[key] = value.copy(order="K")  # BLAS rounds a product by layout); .npz keeps it too
     elif isinstance(value, (bool, int, float, np.number, np.bool_)):
         state[key] = value.item() if isinstance(value, np.generic) else value
     elif isinstance(value, list) and all(
