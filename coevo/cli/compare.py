@@ -14,7 +14,7 @@ CACHE_NAME = "evaluation-{suite}.json"
 
 
 def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, workers: int, evaluate: bool,
-                steps: int = 0) -> dict:
+                steps: int = 0, progress=None) -> dict:
     """One run's row: the generalist's scores per suite (evaluated once, cached in the
     run directory as ``evaluation-<suite>.json``) and what the run spent."""
     from coevo.evaluation.suite import TerrainScore, summarise
@@ -50,13 +50,39 @@ def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, 
         terrains = suite_terrains(suite)
         scores = evaluate_terrains(
             chosen, terrains if evaluate else [], env_kwargs=cfg.env.env_kwargs(), episode_steps=steps or cfg.validation_episode_steps,
-            seeds=seeds, workers=workers, cache_path=rdir / CACHE_NAME.format(suite=suite),
+            seeds=seeds, workers=workers, cache_path=rdir / CACHE_NAME.format(suite=suite), progress=progress,
         )
+        missing = sum(t not in scores for t in terrains)
+        if missing:
+            row.setdefault("blanks", {})[suite] = _why_blank(
+                rdir / CACHE_NAME.format(suite=suite), chosen, cfg.env.env_kwargs(),
+                steps or cfg.validation_episode_steps, seeds, missing)
         have = [TerrainScore(t, scores[t]["returns"], scores[t]["score"], scores[t]["distances"], scores[t]["steps"],
                              scores[t]["reasons"]) for t in terrains if t in scores]
         row["suites"][suite] = summarise(have) if have else {"mean": float("nan"), "std": float("nan"), "n": 0, "by_type": {}}
         row["suites"][suite]["missing"] = len(terrains) - len(have)
     return row
+
+
+def _why_blank(path: Path, entry, env_kwargs: dict, steps: int, seeds: list[int], missing: int) -> str:
+    """Why a suite's cache lacks terrains: missing, made for another entry or settings, or partial."""
+    import json as _json
+
+    from coevo.evaluation.cache import cache_key, entry_digest
+
+    if not path.is_file():
+        return f"no {path.name}"
+    key = cache_key(entry_digest(entry.morphology, entry.weights, entry.penalty), env_kwargs, steps, seeds)
+    try:
+        old = _json.loads(path.read_text()).get("key", {})
+    except (OSError, ValueError, AttributeError):
+        return f"{path.name} is unreadable"
+    what = {"entry": "another archive entry", "episode_steps": "another episode length (--steps)",
+            "seeds": "other episodes (--episodes)", "env_kwargs": "other env settings", "grid": "another terrain grid"}
+    differs = [w for k, w in what.items() if old.get(k) != key[k]]
+    if differs:
+        return f"{path.name} is stale (made for {', '.join(differs)})"
+    return f"{path.name} lacks {missing} terrain(s)"
 
 
 def compare(
@@ -67,7 +93,9 @@ def compare(
     steps: int = typer.Option(0, "--steps", help="Control steps per episode (0: each run's validation episode length; the study's yardstick is 1000)."),
     workers: int = typer.Option(0, "--workers", "-w", help="Worker processes of the batched evaluator (0: one per core). Results do not depend on it."),
     no_evaluate: bool = typer.Option(False, "--no-evaluate", help="Only use cached evaluations."),
-    as_json: bool = typer.Option(False, "--json", help="One JSON document."),
+    fmt: str = typer.Option("table", "--format", "-f", help="table (fits the terminal), markdown, csv or json."),
+    as_json: bool = typer.Option(False, "--json", help="The same as --format json."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress display."),
 ) -> None:
     """Interpolation and extrapolation means and std, per terrain type, and what each run spent."""
     require_mujoco()
@@ -77,57 +105,32 @@ def compare(
         raise fail(f"--steps must be 0 (each run's) or 1..1000000 (got {steps})")
     suites = list(suite) or ["train", "test"]
     with user_errors():
+        from coevo.cli.compare_tables import print_comparison
+        from coevo.cli.progress import Steps
+        from coevo.cli.tables import check_format
         from coevo.terrains import SUITES
 
+        fmt = check_format(fmt, as_json)
         for s in suites:
             if s not in SUITES:
                 raise ValueError(f"--suite {s!r}: unknown; known: {', '.join(SUITES.names())}")
         expanded = _expand_sweeps(runs)
-        rows = [
-            run_summary(r, suites, entry=entry, episodes=episodes, workers=workers,
-                        evaluate=not no_evaluate, steps=steps)
-            for r, _ in expanded
-        ]
+        rows = []
+        with Steps("compare", quiet=quiet) as show:
+            for r, _ in expanded:
+                rows.append(run_summary(r, suites, entry=entry, episodes=episodes, workers=workers,
+                                        evaluate=not no_evaluate, steps=steps,
+                                        progress=show.callback(f"{Path(r).name}")))
     for row, (_, arm) in zip(rows, expanded):
         row["arm"] = arm
     arms = _arms(rows, suites)
-    label = {"train": "interpolation", "test": "extrapolation"}
-    if as_json:
+    if fmt == "json":
         typer.echo(json.dumps({"suites": suites, "runs": rows, **({"arms": arms} if arms else {})}, indent=1,
                               allow_nan=True))
         return
-    from rich.console import Console
-    from rich.table import Table
-
-    kinds = sorted({k for r in rows for s in suites for k in r["suites"][s]["by_type"]})
-    t = Table("run", "setup", *[f"{label.get(s, s)} ({s})" for s in suites],
-              *[f"{s}: {k}" for s in suites for k in kinds], "generations", "episodes", "control steps")
-
-    def ms(d) -> str:  # score mean ± std, then the median distance walked
-        if not d or d.get("n", 0) == 0:
-            return "-"
-        return f"{d['mean']:.1f} ± {d['std']:.1f} · {d.get('median_distance', float('nan')):.1f} m"
-
-    for r in rows:
-        setup = f"{r['optimizer']}/{r['encoder']}/{r['constraints']}/{r['schedule']} seed {r['seed']}"
-        t.add_row(
-            Path(r["run"]).name, setup, *[ms(r["suites"][s]) for s in suites],
-            *[ms(r["suites"][s]["by_type"].get(k)) for s in suites for k in kinds],
-            str(r["generations"]), f"{r['evaluations']:,}", f"{r['env_steps']:,}",
-        )
-    c = Console(width=max(160, Console().width))
-    c.print(t)
-    c.print("each cell: score mean ± std over the environments · median distance walked (m)")
-    if arms:
-        a = Table("arm", "runs", *[f"{label.get(s, s)} ({s}): score" for s in suites],
-                  *[f"{s}: median distance (m)" for s in suites])
-        for name, g in arms.items():
-            a.add_row(name, str(len(g["runs"])),
-                      *[f"{g['suites'][s]['mean']:.1f} ± {g['suites'][s]['mean_std']:.1f}" for s in suites],
-                      *[f"{g['suites'][s]['median_distance']:.1f} ± {g['suites'][s]['median_distance_std']:.1f}"
-                        for s in suites])
-        c.print(a)
-        c.print("per arm: the mean ± std over its runs (seeds) of each run's value")
+    again = [f"--steps {steps}"] * bool(steps) + [f"--episodes {episodes}"] * (episodes != 1) + \
+        [f"--entry {entry}"] * (entry != "last")
+    print_comparison(rows, arms, suites, fmt, again=" ".join(again))
 
 
 def _expand_sweeps(paths: list[Path]) -> list[tuple[Path, str | None]]:

@@ -18,7 +18,8 @@ def evaluate(
     episodes: int = typer.Option(1, "--episodes", "-n", help="Episodes per environment (different reset seeds)."),
     steps: int = typer.Option(0, "--steps", help="Control steps per episode (0: the run's validation episode length; the study's yardstick is 1000)."),
     workers: int = typer.Option(0, "--workers", "-w", help="Worker processes of the batched evaluator (0: one per core). Results do not depend on it."),
-    as_json: bool = typer.Option(False, "--json", help="Print one JSON document instead of tables."),
+    fmt: str = typer.Option("table", "--format", "-f", help="table (fits the terminal), markdown, csv or json."),
+    as_json: bool = typer.Option(False, "--json", help="The same as --format json."),
 ) -> None:
     """Scores per environment, mean and std; interpolation vs extrapolation when both suites are given."""
     require_mujoco()
@@ -29,8 +30,13 @@ def evaluate(
     if not 0 <= steps <= 1_000_000:
         raise fail(f"--steps must be 0 (the run's) or 1..1000000 (got {steps})")
     with user_errors():
+        from coevo.cli.tables import check_format
+
+        fmt = check_format(fmt, as_json)
+    with user_errors():
         import numpy as np
 
+        from coevo.cli.progress import Steps
         from coevo.evaluation.backends import make_evaluator
         from coevo.evaluation.cache import episode_seeds
         from coevo.evaluation.suite import score_entry, summarise
@@ -52,13 +58,18 @@ def evaluate(
         seeds = episode_seeds(cfg.seed, episodes)
         ev = make_evaluator("batch", workers)  # the same results as the trainer's evaluation, on every backend
         try:
-            results = {
-                g: score_entry(
-                    chosen.morphology, chosen.weights, ts, env_kwargs=cfg.env.env_kwargs(),
-                    episode_steps=steps or cfg.validation_episode_steps, seeds=seeds, penalty=chosen.penalty, evaluator=ev,
-                )
-                for g, ts in groups.items()
-            }
+            results = {}
+            with Steps("evaluate") as show:
+                for g, ts in groups.items():
+                    tick, chunk, results[g] = show.callback(), 4 * ev.threads, []
+                    for k in range(0, len(ts), chunk):  # a few terrains a map, to show progress; each episode is its job's
+                        tick(g, k, len(ts))
+                        results[g] += score_entry(
+                            chosen.morphology, chosen.weights, ts[k : k + chunk], env_kwargs=cfg.env.env_kwargs(),
+                            episode_steps=steps or cfg.validation_episode_steps, seeds=seeds, penalty=chosen.penalty,
+                            evaluator=ev,
+                        )
+                    tick(g, len(ts), len(ts))
         finally:
             ev.close()
     summary = {g: summarise(r) for g, r in results.items()}
@@ -77,29 +88,47 @@ def evaluate(
     if "train" in summary and "test" in summary:
         doc["interpolation"] = summary["train"]["mean"]
         doc["extrapolation"] = summary["test"]["mean"]
-    if as_json:
+    if fmt == "json":
         typer.echo(json.dumps(doc, indent=1, allow_nan=True))
         return
+    _print(doc, results, summary, fmt)
+
+
+def _print(doc: dict, results: dict, summary: dict, fmt: str) -> None:
     from collections import Counter
 
-    from rich.console import Console
-    from rich.table import Table
+    import numpy as np
 
+    from coevo.cli.tables import Table, print_tables, terrain_labels, write_csv
     from coevo.evaluation.suite import WALKS_M
 
-    c = Console()
-    c.print(f"archive entry {chosen.index} (generation {chosen.generation}, training score g = {chosen.score:.2f})")
+    def ended(s) -> str:
+        return ", ".join(f"{k}×{v}" if v > 1 else k for k, v in Counter(s.reasons).items())
+
+    if fmt == "csv":
+        write_csv(["group", "terrain", "score", "std_over_episodes", "distance_m", "speed_m_s", "ended"],
+                  [[g, s.terrain, s.score, float(np.std(s.returns)), s.distance, s.speed, ended(s)]
+                   for g, r in results.items() for s in r])
+        return
+    e = doc["entry"]
+    lines = [f"archive entry {e['index']} (generation {e['generation']}, training score g = {e['score']:.2f}), "
+             f"{doc['episodes']} episode(s) of {doc['steps']} control steps per environment"]
     if doc["made_with"]:
-        c.print("run made with " + ", ".join(f"{k} {v}" for k, v in doc["made_with"].items() if v))
+        lines.append("run made with " + ", ".join(f"{k} {v}" for k, v in doc["made_with"].items() if v))
+    tables, many = [], doc["episodes"] > 1
     for g, r in results.items():
-        t = Table("terrain", "score", "std over episodes", "distance (m)", "speed (m/s)", "ended", title=f"{g}")
-        for s in r:
-            ended = ", ".join(f"{k}×{v}" if v > 1 else k for k, v in Counter(s.reasons).items())
-            t.add_row(s.terrain, f"{s.score:.2f}", f"{np.std(s.returns):.2f}", f"{s.distance:.1f}", f"{s.speed:.2f}", ended)
-        c.print(t)
         sm = summary[g]
-        c.print(f"{g}: mean {sm['mean']:.2f}  std {sm['std']:.2f}  over {sm['n']} environment(s); distance median "
-                f"{sm['median_distance']:.1f} m, mean {sm['mean_distance']:.1f} m, ≥ {WALKS_M:g} m on "
-                f"{sm['walks']:.0%}; ended: " + ", ".join(f"{k} {v}" for k, v in sm["reasons"].items()))
+        labels, legend = terrain_labels([s.terrain for s in r])
+        t = Table(g, ["terrain", "score", *["std"] * many, "distance m", "speed m/s", "ended"])
+        t.rows = [[labels[s.terrain], f"{s.score:.2f}", *[f"{np.std(s.returns):.2f}"] * many, f"{s.distance:.1f}",
+                   f"{s.speed:.2f}", ended(s)] for s in r]
+        t.notes = [*legend, f"{g}: score mean {sm['mean']:.2f}, std {sm['std']:.2f} over {sm['n']} environment(s); "
+                   f"distance median {sm['median_distance']:.1f} m, mean {sm['mean_distance']:.1f} m, >= {WALKS_M:g} m "
+                   f"on {sm['walks']:.0%}; ended: " + ", ".join(f"{k} {v}" for k, v in sm["reasons"].items())]
+        tables.append(t)
+    if many:
+        tables[-1].notes.append("std: of the returns over the episodes")
     if "interpolation" in doc:
-        c.print(f"[bold]interpolation (train) {doc['interpolation']:.2f}   extrapolation (test) {doc['extrapolation']:.2f}[/bold]")
+        tables[-1].notes.append(f"interpolation (train) {doc['interpolation']:.2f}   "
+                                f"extrapolation (test) {doc['extrapolation']:.2f}")
+    print_tables(tables, fmt, lines)

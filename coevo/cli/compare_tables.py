@@ -1,0 +1,84 @@
+"""``coevo compare``'s tables: what each run is and spent, its scores and distances per
+suite and terrain type, per arm of a sweep; blanks explained (``coevo.cli.tables``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from coevo.cli.tables import Table, print_tables, write_csv
+
+LABEL = {"train": "interpolation", "test": "extrapolation"}
+SETUP = ("optimizer", "encoder", "constraints", "schedule", "seed")
+
+
+def run_names(rows: list[dict]) -> list[str]:
+    """Each run's directory name, or its whole path where two names are the same."""
+    names = [Path(r["run"]).name for r in rows]
+    return [n if names.count(n) == 1 else r["run"] for n, r in zip(names, rows)]
+
+
+def _groups(rows: list[dict], suites: list[str]) -> list[tuple[str, str | None]]:
+    kinds = sorted({k for r in rows for s in suites for k in r["suites"][s]["by_type"]})
+    return [(s, None) for s in suites] + [(s, k) for s in suites for k in kinds]
+
+
+def _cell(r: dict, s: str, k: str | None) -> dict | None:
+    d = r["suites"][s] if k is None else r["suites"][s]["by_type"].get(k)
+    return d if d and d.get("n", 0) else None
+
+
+def _head(s: str, k: str | None) -> str:
+    return s if k is None else f"{s} {k}"
+
+
+def print_comparison(rows: list[dict], arms: dict, suites: list[str], fmt: str, again: str = "") -> None:
+    names = run_names(rows)
+    groups = _groups(rows, suites)
+    if fmt == "csv":
+        head = ["run", "arm", *SETUP, "generations", "episodes", "env_steps"]
+        for s, k in groups:
+            head += [f"{_head(s, k).replace(' ', '_')}_{m}" for m in ("mean", "std", "median_distance_m")]
+        out = []
+        for n, r in zip(names, rows):
+            line = [n, r.get("arm") or "", *(r[c] for c in SETUP), r["generations"], r["evaluations"], r["env_steps"]]
+            for s, k in groups:
+                d = _cell(r, s, k)
+                line += ["", "", ""] if d is None else [d["mean"], d["std"], d.get("median_distance", "")]
+            out.append(line)
+        write_csv(head, out)
+        return
+    setup = [c for c in SETUP if len({r[c] for r in rows}) > 1]
+    same = [f"{c} {rows[0][c]}" for c in SETUP if c not in setup]
+    runs = Table("runs", ["run", *setup, "generations", "episodes", "control steps"])
+    runs.rows = [[n, *(str(r[c]) for c in setup), str(r["generations"]), f"{r['evaluations']:,}",
+                  f"{r['env_steps']:,}"] for n, r in zip(names, rows)]
+    runs.notes = [("all runs: " if len(rows) > 1 else "setup: ") + ", ".join(same)] if same else []
+    score = Table("score of the generalist (mean ± std over the environments)", ["run", *(_head(s, k) for s, k in groups)])
+    dist = Table("median distance walked (m)", ["run", *(_head(s, k) for s, k in groups)])
+    for n, r in zip(names, rows):
+        cells = [_cell(r, s, k) for s, k in groups]
+        score.rows.append([n, *("-" if d is None else f"{d['mean']:.1f} ± {d['std']:.1f}" for d in cells)])
+        dist.rows.append([n, *("-" if d is None else f"{d.get('median_distance', float('nan')):.1f}" for d in cells)])
+    dist.notes = [", ".join(f"{s}: {LABEL.get(s, s)}" for s in suites) + "; a type: that suite's terrains of the type"]
+    dist.notes += _blanks(rows, names, again)
+    tables = [runs, score, dist]
+    if arms:
+        a = Table("per arm: mean ± std over its runs (seeds)",
+                  ["arm", "runs", *(f"{s} score" for s in suites), *(f"{s} distance m" for s in suites)])
+        for name, g in arms.items():
+            a.rows.append([name, str(len(g["runs"])),
+                           *(f"{g['suites'][s]['mean']:.1f} ± {g['suites'][s]['mean_std']:.1f}" for s in suites),
+                           *(f"{g['suites'][s]['median_distance']:.1f} ± {g['suites'][s]['median_distance_std']:.1f}"
+                             for s in suites)])
+        tables.append(a)
+    print_tables(tables, fmt)
+
+
+def _blanks(rows: list[dict], names: list[str], again: str) -> list[str]:
+    """One line per run and suite left blank (``--no-evaluate``): why, and the command that fills it."""
+    out = []
+    for n, r in zip(names, rows):
+        for s, why in r.get("blanks", {}).items():
+            opts = f" {again}" if again else ""
+            out.append(f"- {n} {s}: {why}; fill it: coevo compare {r['run']} --suite {s}{opts}")
+    return out
