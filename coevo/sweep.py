@@ -186,7 +186,8 @@ def _settle(err: Path, code: int) -> None:
 
 
 def run_local(commands: dict[str, list[str]], out: Path, *, parallel: int,
-              on_done: Callable[[str, int], None] | None = None) -> dict[str, int]:
+              on_done: Callable[[str, int], None] | None = None,
+              on_start: Callable[[str], None] | None = None) -> dict[str, int]:
     """Run each point's command (``command``), ``parallel`` at a time, as child
     processes of this one (each dies with it). Returns each point's exit code."""
     todo, running, codes = list(commands), {}, {}
@@ -194,6 +195,8 @@ def run_local(commands: dict[str, list[str]], out: Path, *, parallel: int,
         while todo or running:
             while todo and len(running) < parallel:
                 name = todo.pop(0)
+                if on_start is not None:
+                    on_start(name)
                 running[name] = _launch(commands[name], error_file(out, name))
             for name, proc in list(running.items()):
                 if proc.poll() is None:

@@ -5,8 +5,11 @@ from __future__ import annotations
 
 import json
 import os
+import re
+import select
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -89,3 +92,40 @@ def assert_same_run(a: Path, b: Path) -> None:
     """The same metrics (wall times aside) and the same archive."""
     assert strip_times(metrics(a)) == strip_times(metrics(b))
     assert_same_archive(a, b)
+
+
+def pty_run(argv: list[str], cwd: Path, *, columns: int = 100, stop_when=None, key: bytes = b"\x03",
+            timeout: float = 300) -> tuple[int, str]:
+    """Run ``argv`` on a new pseudo-terminal ``columns`` wide, as a user at a terminal;
+    once ``stop_when()`` holds, type ``key`` (Ctrl-C: the terminal sends SIGINT to the
+    foreground process group). Returns the exit status and the output, ANSI escapes
+    removed and carriage returns as newlines."""
+    import pty
+
+    pid, fd = pty.fork()
+    if pid == 0:  # the child: the pty is its controlling terminal
+        os.chdir(cwd)
+        os.environ.update(COLUMNS=str(columns), LINES="30", TERM="xterm")
+        os.execv(argv[0], argv)
+    out, sent, deadline = b"", False, time.time() + timeout
+    try:
+        while time.time() < deadline:
+            if stop_when is not None and not sent and stop_when():
+                os.write(fd, key)
+                sent = True
+            ready, _, _ = select.select([fd], [], [], 0.1)
+            if ready:
+                try:
+                    chunk = os.read(fd, 65536)
+                except OSError:  # EIO: the child closed the terminal
+                    break
+                if not chunk:
+                    break
+                out += chunk
+        else:
+            os.kill(pid, 9)
+        _, status = os.waitpid(pid, 0)
+    finally:
+        os.close(fd)
+    text = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", out.decode(errors="replace"))
+    return os.waitstatus_to_exitcode(status), text.replace("\r\n", "\n").replace("\r", "\n")

@@ -262,17 +262,27 @@ def test_a_mujoco_gl_that_cannot_load_gives_one_line(tmp_path: Path, gl: str, co
 
 @pytest.mark.parametrize("columns", [80, 200])
 def test_progress_line_fits_the_terminal(tmp_path: Path, columns: int):
-    """The progress display keeps every field, time left included, within the width."""
+    """On a terminal the progress display keeps every field, time left included, within
+    the width; in a pipe it is plain lines naming their figures."""
     import re
 
+    from clihelpers import pty_run
+
     cfg = write_tiny(tmp_path, generations=2)
-    p = coevo("train", "--config", str(cfg), "--out", str(tmp_path / "run"), "--workers", "1",
-              extra_env={"COLUMNS": str(columns)})
-    line = [l for l in p.stderr.splitlines() if l.startswith("gen ")][-1]
-    assert len(line) <= columns, line
-    for field in ("best", "mean", " g ", "left", "/s"):
+    code, out = pty_run([*entry_point(), "train", "--config", str(cfg), "--out", "run", "--workers", "1"], tmp_path,
+                        columns=columns)
+    assert code == 0, out
+    line = [l for l in out.splitlines() if l.startswith("gen ")][-1]
+    assert len(line.rstrip()) <= columns, line
+    for field in ("best", "val" if columns < 130 else "latest validation", " g ", "left", "/s"):
         assert field in line, line
     assert re.search(r"left \d+:\d\d:\d\d", line), line
+    if columns < 130:
+        assert "val: the latest validation score, g: the generalist's" in out
+    piped = coevo("train", "--config", str(cfg), "--out", str(tmp_path / "run2"), "--workers", "1",
+                  extra_env={"COLUMNS": str(columns)}).stderr.splitlines()
+    assert [l.split()[:2] for l in piped if l.startswith("gen ")][-1] == ["gen", "1"]  # the last generation's line
+    assert all("latest validation" in l and "generalist g" in l and "elapsed" in l for l in piped if l.startswith("gen "))
 
 
 def test_list_strategies_lists_every_registered_name():

@@ -8,8 +8,10 @@ from typing import Optional
 import typer
 
 from coevo.cli._errors import fail, user_errors, writable_dir
+from coevo.cli.signals import STOPS, stoppable, stopped
 
 
+@stoppable
 def sweep(
     sweep_file: Path = typer.Argument(..., help="The sweep file (TOML: base, seeds, set, workers and one table per arm, arms.NAME)."),
     out: Path = typer.Option(..., "--out", "-o", help="Directory of the sweep's runs (<arm>-s<seed>)."),
@@ -35,8 +37,10 @@ def sweep(
         points = plan(spec, base)
         commands = {p.name: command(p, base, out, spec.workers) for p in points}  # a changed point: one line
         if dry_run:
+            import shlex
+
             for name, cmd in commands.items():
-                typer.echo(f"{name}: coevo {' '.join(cmd[3:])}")
+                typer.echo(f"{name}: {shlex.join(['coevo', *cmd[3:]])}")
             return
         if backend == "ray":
             from coevo.evaluation.ray_backend import INSTALL_HINT
@@ -48,23 +52,38 @@ def sweep(
         writable_dir(out, f"--out {out}")
         write_plan(out, sweep_file, spec, points)
 
-    from coevo.sweep import error_file
+    from coevo.cli.sweep_status import Status
 
-    def done(name: str, code: int) -> None:
-        err = error_file(out, name)
-        typer.echo(f"{name}: " + ("done" if code == 0 else f"failed (exit {code}" + (f"; {err})" if err.is_file() else ")")))
+    status = Status(out, commands)
+    again = _again(sweep_file, out, backend, address, parallel, cpus_per_run)
+    try:
+        if backend == "local":
+            from coevo.sweep import run_local
 
-    if backend == "local":
-        from coevo.sweep import run_local
+            codes = run_local(commands, out, parallel=parallel, on_done=status.done, on_start=status.started)
+        else:
+            with user_errors():
+                from coevo.sweep import run_ray
 
-        codes = run_local(commands, out, parallel=parallel, on_done=done)
-    else:
-        with user_errors():
-            from coevo.sweep import run_ray
-
-            codes = run_ray(points, base, out, workers=spec.workers, address=address, cpus_per_run=cpus_per_run,
-                            on_done=done)
+                for name in commands:
+                    status.started(name, "submitted to Ray: ")
+                codes = run_ray(points, base, out, workers=spec.workers, address=address, cpus_per_run=cpus_per_run,
+                                on_done=status.done)
+    except STOPS as exc:  # the runs are killed with the sweep; each resumes from its checkpoint
+        raise stopped(exc, f"{len(status.finished)} of {len(commands)} runs done; continue: {again}") from None
     failed = [n for n, c in codes.items() if c]
     typer.echo(f"{len(codes) - len(failed)} of {len(codes)} runs done in {out}" + (f"; failed: {', '.join(failed)}" if failed else ""))
     if failed:
         raise typer.Exit(1)
+
+
+def _again(sweep_file: Path, out: Path, backend: str, address: str | None, parallel: int, cpus_per_run: int) -> str:
+    """The ``coevo sweep`` command that continues this one (the options that were not defaults)."""
+    import shlex
+
+    args = ["coevo", "sweep", str(sweep_file), "--out", str(out)]
+    args += ["--backend", backend] if backend != "local" else []
+    args += ["--address", address] if address else []
+    args += ["--parallel", str(parallel)] if parallel != 1 else []
+    args += ["--cpus-per-run", str(cpus_per_run)] if cpus_per_run != 1 else []
+    return shlex.join(args)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from datetime import datetime
 from pathlib import Path
 from typing import Optional
@@ -10,6 +9,8 @@ from typing import Optional
 import typer
 
 from coevo.cli._errors import fail, require_mujoco, user_errors, write_errors, writable_dir
+from coevo.cli.signals import STOPS, resume_line, stoppable, stopped
+from coevo.cli.train_progress import run_with_progress
 
 
 MAX_WORKERS = 4096
@@ -20,6 +21,7 @@ def _default_out() -> Path:
     return Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
 
 
+@stoppable
 def train(
     config: Optional[Path] = typer.Option(None, "--config", "-c", help="Run config (TOML or YAML). None: the built-in quickstart."),
     set_: list[str] = typer.Option([], "--set", "-s", help="Override a config value: section.key=value (repeatable)."),
@@ -106,7 +108,10 @@ def train(
         tracking = _start_tracking(tracker_types, trainer, track_uri)
         try:
             with write_errors():
-                reason = _run_with_progress(trainer, quiet, tracking)
+                reason = run_with_progress(trainer, quiet, tracking)
+        except STOPS as exc:  # the loop's files are flushed by now (Trainer.run)
+            extra = ["--backend", backend, *(["--address", address] if address else [])] if backend != "batch" else []
+            raise stopped(exc, resume_line(trainer.run_dir, extra)) from None
         finally:
             if tracking is not None:
                 tracking.close()
@@ -139,61 +144,6 @@ def _start_tracking(types: list, trainer, uri: str | None):
         start.name = t.__name__  # type: ignore[attr-defined]
         starters.append(start)
     return Tracking(starters, _warn)
-
-
-def _run_with_progress(trainer, quiet: bool, tracking=None) -> str:
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
-    console = Console(stderr=True)
-    if quiet:
-        return trainer.run(on_generation=None if tracking is None else lambda tr, rec: tracking.log(rec))
-    if console.width >= 116:
-        columns = [
-            TextColumn("gen {task.fields[gen]}"),
-            BarColumn(bar_width=24),
-            TextColumn("best {task.fields[best]:>8}  mean {task.fields[mean]:>8}  g {task.fields[g]:>8}  archive {task.fields[arch]}"),
-            TextColumn("{task.fields[sps]} steps/s"),
-            TimeElapsedColumn(),
-            TextColumn("left"),
-            TimeRemainingColumn(),
-        ]
-    else:  # a narrow terminal (80 columns): tighter, without the elapsed time, time left kept
-        columns = [
-            TextColumn("gen {task.fields[gen]}"),
-            BarColumn(bar_width=6),
-            TextColumn("best {task.fields[best]} mean {task.fields[mean]} g {task.fields[g]} A {task.fields[arch]}"),
-            TextColumn("{task.fields[sps]}/s"),
-            TextColumn("left"),
-            TimeRemainingColumn(),
-        ]
-    last_g = ["-"]
-    t_start = time.perf_counter()
-    steps0 = trainer.state.env_steps
-
-    with Progress(*columns, console=console, transient=False) as progress:
-        task = progress.add_task(
-            "train", total=1000, completed=int(1000 * trainer.fraction_done()),
-            gen=trainer.state.generation, best="-", mean="-", g="-", arch=len(trainer.archive.entries), sps="-",
-        )
-
-        def on_generation(tr, rec) -> None:
-            if tracking is not None:
-                tracking.log(rec)
-            if rec["generalist_score"] is not None:
-                last_g[0] = f"{rec['generalist_score']:.1f}"
-            elapsed = time.perf_counter() - t_start
-            sps = (tr.state.env_steps - steps0) / elapsed if elapsed > 0 else 0.0
-            progress.update(
-                task, completed=int(1000 * tr.fraction_done()), gen=rec["generation"],
-                best=_fmt(rec["best"]), mean=_fmt(rec["mean"]), g=last_g[0], arch=rec["archive_size"], sps=f"{sps:,.0f}",
-            )
-
-        return trainer.run(on_generation)
-
-
-def _fmt(x) -> str:
-    return "-" if x is None else f"{x:.1f}"
 
 
 def _summary(trainer, reason: str) -> None:

@@ -79,6 +79,7 @@ def _init_worker(parent_pid: int | None = None) -> None:
     parallelism is across processes. (numpy is imported by then, so setting
     ``OMP_NUM_THREADS`` here would have no effect.)"""
     die_with_parent(parent_pid)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the command's to handle (coevo.cli.signals)
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(limits=1, user_api="blas")
