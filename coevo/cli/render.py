@@ -122,18 +122,11 @@ def _terrains(tiles, terrain: list[str] | None, suite: str | None, grid: str | N
 
 
 def _progress(run, quiet: bool):
-    """``run(on_frame)`` with a Rich progress bar of the frames (None when quiet)."""
+    """``run(on_frame)`` with the frames' progress (``coevo.cli.progress``; None when quiet)."""
     if quiet:
         return run(None)
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+    from coevo.cli.progress import Steps
 
-    columns = [TextColumn("render"), BarColumn(bar_width=30), MofNCompleteColumn(), TextColumn("frames"),
-               TimeElapsedColumn(), TextColumn("left"), TimeRemainingColumn()]
-    with Progress(*columns, console=Console(stderr=True), transient=True) as progress:
-        task = progress.add_task("render", total=None)
-
-        def on_frame(done: int, total: int) -> None:
-            progress.update(task, completed=done, total=total)
-
-        return run(on_frame)
+    with Steps("render") as show:
+        tick = show.callback()
+        return run(lambda done, total: tick("frames", done, total))

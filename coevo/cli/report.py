@@ -18,6 +18,7 @@ def report(
     evaluate_suite: list[str] = typer.Option(["test"], "--evaluate-suite", help="Suite to evaluate where the entry has no score: test (default), train (cells outside the run's V). Repeatable."),
     max_envs: Optional[int] = typer.Option(None, "--max-envs", help="Evaluate at most N environments, evenly spread over those missing (the rest stay blank)."),
     episodes: int = typer.Option(1, "--episodes", "-n", help="Episodes per evaluated environment (coevo evaluate's seeds)."),
+    steps: int = typer.Option(0, "--steps", help="Control steps per episode (0: the run's validation episode length; another length evaluates every cell; the study's yardstick is 1000)."),
     workers: int = typer.Option(0, "--workers", "-w", help="Worker processes of the batched evaluator (0: one per core). Results do not depend on it."),
     body: bool = typer.Option(True, "--body/--no-body", help="Render the generalist's body (offscreen OpenGL)."),
     grid: bool = typer.Option(True, "--grid/--no-grid", help="Render grid.png: the generalist's last state on 9 test terrains, with the distances walked."),
@@ -42,7 +43,7 @@ def report(
             writable_dir(out, f"--out {out}")
 
         kwargs = dict(out_dir=out, entry=entry, evaluate=evaluate, evaluate_suites=tuple(evaluate_suite), workers=workers,
-                      episodes=episodes, max_envs=max_envs, body=body, grid=grid, video=video)
+                      episodes=episodes, max_envs=max_envs, body=body, grid=grid, video=video, steps=steps)
         rep = _with_progress(build_report, run_dir, kwargs, quiet)
     for n in rep.notes:
         typer.echo(f"note: {n}", err=True)
@@ -54,17 +55,10 @@ def report(
 def _with_progress(build_report, run_dir, kwargs, quiet):
     if quiet:
         return build_report(run_dir, **kwargs)
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    from coevo.cli.progress import Steps
 
     labels = {"report": "figures", "evaluate": "evaluate"}
-    with Progress(TextColumn("{task.description:>8}"), BarColumn(bar_width=30), MofNCompleteColumn(),
-                  TimeElapsedColumn(), console=Console(stderr=True), transient=True) as progress:
-        tasks: dict[str, int] = {}
-
-        def on_progress(step: str, done: int, total: int) -> None:
-            if step not in tasks:
-                tasks[step] = progress.add_task(labels.get(step, step), total=total)
-            progress.update(tasks[step], completed=done, total=total)
-
-        return build_report(run_dir, progress=on_progress, **kwargs)
+    with Steps("report") as show:
+        tick = show.callback()
+        return build_report(run_dir, progress=lambda step, done, total: tick(labels.get(step, step), done, total),
+                            **kwargs)

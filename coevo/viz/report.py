@@ -88,6 +88,7 @@ class Report:
     evaluated: int = 0
     html: Path | None = None
     video: Path | None = None
+    steps: int = 0  # control steps of the episodes evaluated and shown
 
 
 def build_report(
@@ -104,6 +105,7 @@ def build_report(
     grid: bool = True,
     video: bool = False,
     progress: Progress | None = None,
+    steps: int = 0,
 ) -> Report:
     """Write the figures and ``report.md`` of the run in ``run_dir`` to ``out_dir``
     (default ``<run_dir>/report``); see the module docstring.
@@ -126,6 +128,9 @@ def build_report(
         video: render ``grid.mp4`` too, the same episodes as a tiled video (slow:
             every frame of 9 episodes).
         progress: ``progress(step, done, total)`` callback.
+        steps: control steps per episode (0: the run's validation episodes'); another
+            length replays every cell (the archive's scores are for its own length),
+            cached in ``evaluation-<steps>steps.json``.
     """
     from coevo.archive import load_archive
     from coevo.morphology import DEFAULT_MORPHOLOGY
@@ -151,6 +156,10 @@ def build_report(
     chosen = arch.select(entry) if arch.entries else None
     out.mkdir(parents=True, exist_ok=True)
     rep = Report(out, out / REPORT_FILE)
+    if not 0 <= steps <= 1_000_000:
+        raise ArgumentError("steps", f"must be 0 (the run's) or 1..1000000 (got {steps})")
+    rep.steps = steps or cfg.validation_episode_steps
+    replay = rep.steps != cfg.validation_episode_steps
     steps = ["fitness", "morphology", "scores", "body", "grid", "page"]
 
     def step(name: str) -> None:
@@ -178,20 +187,20 @@ def build_report(
         missing: list[str] = []
         for s, ts in suites.items():
             for t in ts:
-                if t in chosen.scores:
+                if t in chosen.scores and not replay:
                     scores[s][t] = float(chosen.scores[t])
                     rep.sources[t] = "validation"
-                elif s in evaluate_suites and t not in missing:
+                elif (s in evaluate_suites or replay) and t not in missing:
                     missing.append(t)
         seeds = episode_seeds(cfg.seed, episodes)
-        cache_path = out / CACHE_FILE
+        cache_path = out / (CACHE_FILE if not replay else f"evaluation-{rep.steps}steps.json")
         key = cache_key(entry_digest(chosen.morphology, chosen.weights, chosen.penalty),
-                        cfg.env.env_kwargs(), cfg.validation_episode_steps, seeds)
+                        cfg.env.env_kwargs(), rep.steps, seeds)
         before = load_cache(cache_path, key)
         done = before
         if evaluate:
             todo = spread([t for t in missing if t not in before], max_envs)
-            done = evaluate_terrains(chosen, todo, env_kwargs=cfg.env.env_kwargs(), episode_steps=cfg.validation_episode_steps,
+            done = evaluate_terrains(chosen, todo, env_kwargs=cfg.env.env_kwargs(), episode_steps=rep.steps,
                                      seeds=seeds, workers=workers, cache_path=cache_path, progress=progress)
             done = {**before, **done}
             rep.evaluated = len(set(done) - set(before))
@@ -222,7 +231,7 @@ def build_report(
                 continue
             if not evaluate:
                 why = "not evaluated (--no-evaluate; cached results are shown)"
-            elif s not in evaluate_suites:
+            elif s not in evaluate_suites and not replay:
                 why = f"outside the run's validation set (--evaluate-suite {s} evaluates them)"
             else:
                 why = f"not evaluated (--max-envs {max_envs})"
@@ -236,6 +245,9 @@ def build_report(
     step("grid")
     if chosen is not None and (grid or video):
         _pictures_of_grid(rep, chosen, cfg, grid, video)
+    if replay:
+        rep.notes.append(f"episodes of {rep.steps} control steps (the run validated on {cfg.validation_episode_steps}): "
+                         "every cell is evaluated at that length")
 
     step("page")
     train_terrains = terrain_list(cfg.training.suite, cfg.training.terrains)
@@ -276,7 +288,7 @@ def _pictures_of_grid(rep: Report, chosen: Any, cfg: Any, still: bool, video: bo
     from coevo.viz import gl, grid
 
     terrains = [make_terrain(t) for t in spread(suite_terrains(GRID_SUITE), GRID[0] * GRID[1])]
-    kwargs = dict(seed=episode_seeds(cfg.seed, 1)[0], env_kwargs=cfg.env.env_kwargs(), max_steps=cfg.validation_episode_steps)
+    kwargs = dict(seed=episode_seeds(cfg.seed, 1)[0], env_kwargs=cfg.env.env_kwargs(), max_steps=rep.steps)
     recorded = None
     if video:
         try:

@@ -110,7 +110,7 @@ def markdown(run_dir, cfg, records, arch, names, chosen, rep: Report, train_terr
             lines += ["## At a glance", ""]
             if "grid" in rep.figures:
                 lines += [f"![the generalist on nine test terrains]({FIGURES['grid']})", "",
-                          f"The generalist at the end of one {cfg.validation_episode_steps}-step episode on nine test-suite "
+                          f"The generalist at the end of one {rep.steps}-step episode on nine test-suite "
                           "terrains, evenly spread over the suite (`coevo evaluate`'s first seed): each tile says the "
                           "distance walked and how the episode ended.", ""]
             if rep.video is not None:
@@ -132,9 +132,12 @@ def markdown(run_dir, cfg, records, arch, names, chosen, rep: Report, train_terr
         if "scores" in rep.figures:
             lines += ["## Score per environment", "",
                       f"![score per environment]({FIGURES['scores']})", "",
-                      "Train-suite cells come from the archive entry's validation scores (the run's V); the others "
-                      f"from evaluation (`coevo evaluate`'s seeds, {episodes} episode(s) each, cached in "
-                      f"`{CACHE_FILE}`). Blank: no score.", ""]
+                      ("Train-suite cells come from the archive entry's validation scores (the run's V); the others "
+                       if rep.steps == cfg.validation_episode_steps else
+                       f"Every cell replayed in {rep.steps}-step episodes ")
+                      + f"from evaluation (`coevo evaluate`'s seeds, {episodes} episode(s) each, cached in "
+                      f"`{CACHE_FILE if rep.steps == cfg.validation_episode_steps else f'evaluation-{rep.steps}steps.json'}`)."
+                      " Blank: no score.", ""]
             lines += ["## Distance walked per environment", "",
                       f"![distance walked per environment]({FIGURES['distances']})", ""]
             for s in SUITE_NAMES:

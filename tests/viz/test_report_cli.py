@@ -74,6 +74,25 @@ def test_no_evaluate_leaves_the_test_suite_blank(tiny_run, tmp_path):
     assert "over 0 of 36 environments" in page
 
 
+def test_steps_replays_every_cell_at_that_length(tiny_run, tmp_path):
+    """``--steps N``, as in evaluate: the archive's scores are for the run's own episode
+    length (25), so every cell is evaluated at N and cached apart."""
+    p = coevo("report", str(tiny_run), "--out", str(tmp_path), "--steps", "30", "--max-envs", "2", "--no-body",
+              "--no-grid", "--workers", "1", "-q")
+    assert "2 environment(s) evaluated" in p.stdout and "episodes of 30 control steps" in p.stderr
+    assert not (tmp_path / "evaluation.json").exists()
+    cache = json.loads((tmp_path / "evaluation-30steps.json").read_text())
+    assert cache["key"]["episode_steps"] == 30 and len(cache["scores"]) == 2
+    args = [a for t in cache["scores"] for a in ("--terrain", t)]
+    ev = json.loads(coevo("evaluate", "--archive", str(tiny_run), *args, "--steps", "30", "--json", "--workers", "1").stdout)
+    assert {s["terrain"]: s["score"] for s in ev["groups"]["terrains"]["scores"]} == \
+        {t: c["score"] for t, c in cache["scores"].items()}
+    page = (tmp_path / "report.md").read_text()
+    assert "Every cell replayed in 30-step episodes" in page and "| validation |" not in page
+    bad = coevo("report", str(tiny_run), "--out", str(tmp_path), "--steps", "-1", "-q", check=False)
+    assert bad.returncode == 2 and "steps" in bad.stderr and "Traceback" not in bad.stderr
+
+
 def test_bad_input_is_one_line_exit_2(tiny_run, tmp_path):
     for args, text in [
         ([str(tmp_path)], "not a run directory"),
