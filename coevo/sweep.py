@@ -128,7 +128,7 @@ def plan(spec: SweepSpec, base: Path | None) -> list[Point]:
     return points
 
 
-def command(point: Point, base: Path | None, out: Path, workers: int) -> list[str]:
+def command(point: Point, base: Path | None, out: Path, workers: int, extra: tuple[str, ...] = ()) -> list[str]:
     """The ``coevo train`` command of a point: where a checkpoint exists, a resume
     with the sweep's ``budget.*`` overrides (a larger budget extends the run); a
     sweep whose config for the point changed otherwise is refused (ConfigError
@@ -145,10 +145,10 @@ def command(point: Point, base: Path | None, out: Path, workers: int) -> list[st
         check_resumable(saved, now, f"the sweep ({point.name})")
         budget = [x for k, v in now["budget"].items() if v is not None and v != saved["budget"].get(k)
                   for x in ("--set", f"budget.{k}={v}")]  # a budget raised in the sweep or in its base
-        return [*cli, "--resume", str(run), *budget, "--workers", str(workers), "-q"]
+        return [*cli, "--resume", str(run), *budget, "--workers", str(workers), *extra, "-q"]
     cfg = ["--config", str(base)] if base is not None else []
     sets = [x for o in point.overrides for x in ("--set", o)]
-    return [*cli, *cfg, *sets, "--seed", str(point.seed), "--out", str(run), "--workers", str(workers), "-q"]
+    return [*cli, *cfg, *sets, "--seed", str(point.seed), "--out", str(run), "--workers", str(workers), *extra, "-q"]
 
 
 def write_plan(out: Path, sweep_file: Path, spec: SweepSpec, points: list[Point]) -> None:
@@ -215,7 +215,8 @@ def run_local(commands: dict[str, list[str]], out: Path, *, parallel: int,
 
 
 def run_ray(points: list[Point], base: Path | None, out: Path, *, workers: int, address: str | None,
-            cpus_per_run: int, on_done: Callable[[str, int], None] | None = None) -> dict[str, int]:
+            cpus_per_run: int, on_done: Callable[[str, int], None] | None = None,
+            extra: tuple[str, ...] = ()) -> dict[str, int]:
     """Each point as a Ray task reserving ``cpus_per_run`` CPUs on one node; Ray
     retries a task whose node or worker died (``contract.RETRIES`` times), and the
     retry resumes the run from its checkpoint (``out`` must be a path every node
@@ -225,11 +226,16 @@ def run_ray(points: list[Point], base: Path | None, out: Path, *, workers: int, 
 
     ray = import_ray()
     own = not ray.is_initialized()
+    untoken = lambda: None  # noqa: E731
     if own:
+        if address is None:
+            from coevo.evaluation.ray_backend import private_local_token
+
+            untoken = private_local_token()  # a local instance writes no ~/.ray/auth_token
         ray.init(address=address, include_dashboard=False, log_to_driver=False)
     try:
         task = ray.remote(num_cpus=cpus_per_run, max_retries=RETRIES)(_ray_point)
-        refs = {task.remote(p, base, Path(out).resolve(), workers): p for p in points}
+        refs = {task.remote(p, base, Path(out).resolve(), workers, extra): p for p in points}
         codes = {}
         pending = list(refs)
         while pending:
@@ -246,13 +252,14 @@ def run_ray(points: list[Point], base: Path | None, out: Path, *, workers: int, 
     finally:
         if own:
             ray.shutdown()
+            untoken()
 
 
-def _ray_point(point: Point, base: Path | None, out: Path, workers: int) -> int:
+def _ray_point(point: Point, base: Path | None, out: Path, workers: int, extra: tuple[str, ...] = ()) -> int:
     """One point, in a Ray worker: ``coevo train`` (or, on a retry after a lost node,
     its resume) as a child process."""
     err = error_file(out, point.name)
-    proc = _launch(command(point, base, out, workers), err)
+    proc = _launch(command(point, base, out, workers, extra), err)
     code = proc.wait()
     _settle(err, code)
     return code

@@ -112,3 +112,51 @@ def ray_node(env: dict, name: str, args: list[str]) -> Iterator[str]:
                 except ProcessLookupError:
                     pass
             assert not left, f"Ray processes left after the cluster stopped: {left}"
+
+
+def readme_ray_commands(readme: Path) -> list[list[str]]:
+    """The README's cluster commands (the indented block of *Scaling out with Ray*), as
+    argv, comments dropped, in order."""
+    import shlex
+
+    text = readme.read_text()
+    block = text[text.index("### Scaling out with Ray"):]
+    lines = [l[4:] for l in block.splitlines() if l.startswith("    ") and l.strip().startswith(("ray ", "coevo "))]
+    return [shlex.split(l.split("#", 1)[0]) for l in lines]
+
+
+def kill_marked(marker: str, grace: float = 30) -> list[int]:
+    """SIGTERM every process carrying ``marker``, SIGKILL what is left after ``grace`` s;
+    the PIDs that needed SIGKILL. (Not ``ray stop``: it stops every Ray on the host.)"""
+    for pid in marked_processes(marker):
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGTERM)
+    left = wait_none_marked(marker, grace)
+    for pid in left:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGKILL)
+    return left
+
+
+@contextlib.contextmanager
+def private_home() -> Iterator[dict]:
+    """Environment for a cluster started as the README says: a HOME of its own (so
+    ``~/.ray/auth_token`` is the test's), Ray's files in a short temp dir, a marker;
+    at exit every marked process is stopped and none may be left."""
+    import pytest
+
+    pytest.importorskip("ray")
+    tmp = Path(tempfile.mkdtemp(prefix="coevo-rayhome-"))
+    (tmp / "home").mkdir()
+    (tmp / "ray").mkdir()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("RAY_AUTH")}
+    marker = secrets.token_hex(8)
+    env.update(HOME=str(tmp / "home"), RAY_TMPDIR=str(tmp / "ray"), RAY_USAGE_STATS_ENABLED="0",
+               COEVO_RAY_TEST=marker, COLUMNS="200")
+    try:
+        yield env
+    finally:
+        kill_marked(marker)
+        left = wait_none_marked(marker, 10)
+        shutil.rmtree(tmp, ignore_errors=True)
+        assert not left, f"Ray processes left: {left}"

@@ -66,6 +66,7 @@ def run_dir(tmp_path_factory) -> Path:
     return tmp / "run"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("columns", ["80", ""])  # COLUMNS=80, and piped without COLUMNS (Rich: 80)
 def test_evaluate_fits_80_columns(run_dir, columns):
     p = coevo("evaluate", "--archive", str(run_dir), "--suite", "test", "--steps", "5", "--workers", "1",
@@ -79,6 +80,7 @@ def test_evaluate_fits_80_columns(run_dir, columns):
     assert "std" not in p.stdout.split("terrain", 1)[1].splitlines()[0]  # one episode: no std column
 
 
+@pytest.mark.slow
 def test_evaluate_formats(run_dir):
     args = ("evaluate", "--archive", str(run_dir), "--terrain", "flat", "--terrain", "rough:block_size=3",
             "--episodes", "2", "--workers", "1")
@@ -106,6 +108,7 @@ def two_long_names(run_dir, tmp_path_factory) -> list[Path]:
     return runs
 
 
+@pytest.mark.slow
 def test_compare_fits_80_columns_and_drops_empty_columns(two_long_names):
     p = coevo("compare", *map(str, two_long_names), "--steps", "5", "--no-evaluate", extra_env={"COLUMNS": "80"})
     lines = p.stdout.splitlines()
@@ -118,6 +121,7 @@ def test_compare_fits_80_columns_and_drops_empty_columns(two_long_names):
     assert "all runs: optimizer xnes" in p.stdout  # the same setup is a line, not four constant columns
 
 
+@pytest.mark.slow
 def test_compare_formats_and_blanks(two_long_names):
     runs = list(map(str, two_long_names))
     rows = list(csv.DictReader(io.StringIO(coevo("compare", *runs, "--steps", "5", "--no-evaluate", "-f", "csv").stdout)))

@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 from clihelpers import archive_doc, assert_same_archive, coevo, entry_point, metrics, strip_times, write_tiny
 
+pytestmark = pytest.mark.slow  # end to end: real coevo runs through the entry point
+
 def test_help_and_version():
     p = coevo("--help")
     for cmd in ("train", "evaluate", "list-strategies", "render-terrain"):

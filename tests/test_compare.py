@@ -10,6 +10,8 @@ import pytest
 
 from clihelpers import coevo, write_tiny
 
+pytestmark = pytest.mark.slow  # end to end: real coevo runs through the entry point
+
 
 @pytest.fixture(scope="module")
 def two_runs(tmp_path_factory) -> list[Path]:

@@ -16,6 +16,8 @@ import pytest
 
 from clihelpers import assert_same_run, coevo, entry_point, write_tiny
 
+pytestmark = pytest.mark.slow  # end to end: real coevo runs through the entry point
+
 SWEEP = """
 base = "tiny.toml"
 seeds = [3, 4]

@@ -20,7 +20,7 @@ from rayhelpers import free_port, ray_environment, ray_node
 
 from test_sweep import write_sweep
 
-pytestmark = pytest.mark.ray
+pytestmark = [pytest.mark.ray, pytest.mark.slow]  # end to end: real clusters, real runs
 
 
 @pytest.fixture(scope="module")

@@ -11,6 +11,8 @@ import pytest
 
 from clihelpers import coevo, metrics, write_tiny
 
+pytestmark = pytest.mark.slow  # end to end: real coevo runs through the entry point
+
 
 
 def scalars(logdir: Path) -> dict[str, dict[int, float]]:
@@ -86,3 +88,29 @@ def test_a_missing_tracker_extra_is_one_line(tmp_path: Path):
     assert not (tmp_path / "run").exists()
     p = coevo("train", "-c", str(write_tiny(tmp_path)), "--out", str(tmp_path / "run"), "--track", "wandb", check=False)
     assert p.returncode == 2 and "unknown tracker 'wandb'" in p.stderr
+
+
+def test_a_sweep_logs_every_run_to_one_mlflow_experiment(tmp_path: Path):
+    """``coevo sweep --track mlflow``: one store (OUT/mlruns), one experiment named after
+    the sweep, a run per point, read back with MLflow's own client."""
+    pytest.importorskip("mlflow")
+    from mlflow.tracking import MlflowClient
+
+    (tmp_path / "s.toml").write_text(
+        'seeds = [0, 1]\nset = ["budget.generations=2", "env.episode_steps=25", "optimizer.popsize=6", '
+        "'training.terrains=[\"flat\"]']\nworkers = 1\n[arms.a]\nset = []\n[arms.b]\nset = [\"optimizer.sigma0=0.1\"]\n")
+    out = tmp_path / "my-sweep"
+    coevo("sweep", str(tmp_path / "s.toml"), "--out", str(out), "--parallel", "2", "--track", "mlflow")
+    os.environ.setdefault("MLFLOW_ALLOW_FILE_STORE", "true")
+    client = MlflowClient(tracking_uri=(out / "mlruns").resolve().as_uri())
+    exp = client.get_experiment_by_name("my-sweep")
+    runs = client.search_runs([exp.experiment_id])
+    assert sorted(r.info.run_name for r in runs) == ["a-s0", "a-s1", "b-s0", "b-s1"]
+    assert all(r.info.status == "FINISHED" for r in runs)
+    by_name = {r.info.run_name: r for r in runs}
+    assert by_name["b-s1"].data.params["optimizer.sigma0"] == "0.1" and by_name["b-s1"].data.params["seed"] == "1"
+    recs = metrics(out / "a-s0")
+    history = {m.step: m.value for m in client.get_metric_history(by_name["a-s0"].info.run_id, "best")}
+    assert history == {r["generation"]: r["best"] for r in recs}
+    bad = coevo("sweep", str(tmp_path / "s.toml"), "--out", str(out), "--track", "tensorboard", check=False)
+    assert bad.returncode == 2 and "--track" in bad.stderr

@@ -7,6 +7,8 @@ from typing import Optional
 
 import typer
 
+import shlex
+
 from coevo.cli._errors import fail, user_errors, writable_dir
 from coevo.cli.signals import STOPS, stoppable, stopped
 
@@ -20,6 +22,8 @@ def sweep(
     parallel: int = typer.Option(1, "--parallel", "-p", help="local: runs at a time."),
     cpus_per_run: int = typer.Option(1, "--cpus-per-run", help="ray: CPUs each run reserves on its node."),
     dry_run: bool = typer.Option(False, "--dry-run", help="Print the runs and their commands; run nothing."),
+    track: Optional[str] = typer.Option(None, "--track", help="mlflow: every run in one MLflow store, one experiment named after --out."),
+    track_uri: Optional[str] = typer.Option(None, "--track-uri", help="mlflow: the store (a tracking URI or a directory); default OUT/mlruns."),
 ) -> None:
     """Run every arm with every seed; re-running resumes unfinished runs and keeps finished ones."""
     if backend not in ("local", "ray"):
@@ -35,7 +39,8 @@ def sweep(
 
         spec, base = load_sweep(sweep_file)
         points = plan(spec, base)
-        commands = {p.name: command(p, base, out, spec.workers) for p in points}  # a changed point: one line
+        extra = _tracking(track, track_uri, out, make=False)
+        commands = {p.name: command(p, base, out, spec.workers, extra) for p in points}  # a changed point: one line
         if dry_run:
             import shlex
 
@@ -51,11 +56,13 @@ def sweep(
                 raise ValueError(f"--backend ray: {INSTALL_HINT}") from None
         writable_dir(out, f"--out {out}")
         write_plan(out, sweep_file, spec, points)
+        _tracking(track, track_uri, out, make=True)
 
     from coevo.cli.sweep_status import Status
 
     status = Status(out, commands)
     again = _again(sweep_file, out, backend, address, parallel, cpus_per_run)
+    again += "".join(f" {a} {shlex.quote(v)}" for a, v in (("--track", track), ("--track-uri", track_uri)) if v)
     try:
         if backend == "local":
             from coevo.sweep import run_local
@@ -68,13 +75,38 @@ def sweep(
                 for name in commands:
                     status.started(name, "submitted to Ray: ")
                 codes = run_ray(points, base, out, workers=spec.workers, address=address, cpus_per_run=cpus_per_run,
-                                on_done=status.done)
+                                on_done=status.done, extra=extra)
     except STOPS as exc:  # the runs are killed with the sweep; each resumes from its checkpoint
         raise stopped(exc, f"{len(status.finished)} of {len(commands)} runs done; continue: {again}") from None
     failed = [n for n, c in codes.items() if c]
     typer.echo(f"{len(codes) - len(failed)} of {len(codes)} runs done in {out}" + (f"; failed: {', '.join(failed)}" if failed else ""))
     if failed:
         raise typer.Exit(1)
+
+
+def _tracking(track: str | None, uri: str | None, out: Path, make: bool) -> tuple[str, ...]:
+    """The runs' tracking options: one MLflow store (``uri``, default ``OUT/mlruns``) and
+    one experiment, the sweep directory's name, made now (the runs start together)."""
+    if track is None:
+        if uri is not None:
+            raise ValueError("--track-uri is for --track mlflow")
+        return ()
+    if track != "mlflow":
+        raise ValueError(f"--track {track!r}: a sweep tracks to mlflow (each run's own trackers: coevo train --track)")
+    from coevo.tracking import TRACKERS, TrackerUnavailable
+    from coevo.tracking.mlflow import experiment_id, store_uri
+
+    try:
+        TRACKERS.get("mlflow").check()
+    except TrackerUnavailable as exc:
+        raise ValueError(f"--track: {exc}") from None
+    name = Path(out).resolve().name
+    store = store_uri(uri or Path(out) / "mlruns")
+    if make:
+        from mlflow.tracking import MlflowClient
+
+        experiment_id(MlflowClient(tracking_uri=store), name)
+    return ("--track", "mlflow", "--track-uri", store, "--track-experiment", name)
 
 
 def _again(sweep_file: Path, out: Path, backend: str, address: str | None, parallel: int, cpus_per_run: int) -> str:

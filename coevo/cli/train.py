@@ -34,6 +34,7 @@ def train(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress display."),
     track: list[str] = typer.Option([], "--track", help="Also send each generation's metrics to a tracker: tensorboard, mlflow (repeatable)."),
     track_uri: Optional[str] = typer.Option(None, "--track-uri", help="Where the tracker writes (tensorboard: a log directory; mlflow: a tracking URI); default: under the run."),
+    track_experiment: Optional[str] = typer.Option(None, "--track-experiment", help="mlflow: the experiment the run goes in (default coevo; a sweep's: the sweep's name)."),
 ) -> None:
     """Co-evolve body and brain; with no --config, a two-minute quickstart."""
     require_mujoco()
@@ -105,7 +106,7 @@ def train(
                 trainer = Trainer(cfg, run_dir, evaluator=evaluator)
                 trainer.start()
                 record_provenance(run_dir)
-        tracking = _start_tracking(tracker_types, trainer, track_uri)
+        tracking = _start_tracking(tracker_types, trainer, track_uri, track_experiment)
         try:
             with write_errors():
                 reason = run_with_progress(trainer, quiet, tracking)
@@ -128,7 +129,7 @@ def _warn(message: str) -> None:
     print(f"warning: {message}", file=sys.stderr)
 
 
-def _start_tracking(types: list, trainer, uri: str | None):
+def _start_tracking(types: list, trainer, uri: str | None, experiment: str | None = None):
     """The run's trackers, started and fed on their own thread (``coevo.tracking.Tracking``),
     or None; one that cannot start or fails is a warning, never the run's end."""
     if not types:
@@ -140,7 +141,8 @@ def _start_tracking(types: list, trainer, uri: str | None):
     config = trainer.config.model_dump(mode="json")
     starters = []
     for t in types:
-        start = functools.partial(t, trainer.run_dir, config, first_generation=trainer.state.generation, uri=uri)
+        start = functools.partial(t, trainer.run_dir, config, first_generation=trainer.state.generation, uri=uri,
+                                  experiment=experiment)
         start.name = t.__name__  # type: ignore[attr-defined]
         starters.append(start)
     return Tracking(starters, _warn)

@@ -43,6 +43,24 @@ def import_ray():
     return ray
 
 
+def private_local_token() -> Callable[[], None]:
+    """Before starting a local Ray instance: with token authentication (Ray's default
+    from 2.61) and no token configured (``RAY_AUTH_TOKEN``, ``RAY_AUTH_TOKEN_PATH`` or
+    ``~/.ray/auth_token``), Ray would generate one and write it to ``~/.ray/auth_token``;
+    instead the instance gets a token of its own in ``RAY_AUTH_TOKEN``, which its
+    processes inherit, and nothing is written. Returns the function that takes it back
+    (after ``ray.shutdown``)."""
+    import secrets
+    from pathlib import Path
+
+    configured = os.environ.get("RAY_AUTH_TOKEN") or os.environ.get("RAY_AUTH_TOKEN_PATH") or \
+        (Path.home() / ".ray" / "auth_token").is_file()
+    if configured or os.environ.get("RAY_AUTH_MODE", "").lower() == "disabled":
+        return lambda: None
+    os.environ["RAY_AUTH_TOKEN"] = secrets.token_hex(32)
+    return lambda: os.environ.pop("RAY_AUTH_TOKEN", None)
+
+
 def split_contiguous(n: int, k: int) -> list[range]:
     """``range(n)`` cut into ``min(k, n)`` contiguous chunks, in order; sizes differ
     by at most one, the larger ones first (``n = 0``: no chunks)."""
@@ -154,6 +172,7 @@ class RayEvaluator:
         self._actors: list[Any] = []
         self._actor_cls = None
         self._shutdown_on_close = False
+        self._untoken: Callable[[], None] = lambda: None  # private_local_token's undo
         e = self._ray.exceptions
         # an actor (or its worker, or its node) is gone; the episode code did not fail
         self._actor_errors = tuple(
@@ -176,6 +195,7 @@ class RayEvaluator:
             common = dict(log_to_driver=False, logging_level=logging.WARNING)
             if self.address is None:
                 cpus = self.num_cpus or (self.num_actors * self.threads if self.num_actors else None)
+                self._untoken = private_local_token()  # no ~/.ray/auth_token written
                 ray.init(num_cpus=cpus, include_dashboard=False, **common)
             else:
                 ray.init(address=self.address, **common)
@@ -260,6 +280,7 @@ class RayEvaluator:
         if self._shutdown_on_close:
             self._ray.shutdown()
             self._shutdown_on_close = False
+            self._untoken()
 
     def __enter__(self) -> "RayEvaluator":
         return self

@@ -21,10 +21,12 @@ class Tracker:
         """Raise ``TrackerUnavailable`` (saying how to install it) if the tracker's
         dependency is missing: called before a run starts."""
 
-    def __init__(self, run_dir: Path, config: dict[str, Any], *, first_generation: int, uri: str | None) -> None:
+    def __init__(self, run_dir: Path, config: dict[str, Any], *, first_generation: int, uri: str | None,
+                 experiment: str | None = None) -> None:
         """Open the tracker for ``run_dir`` (``config``: the resolved run config as JSON;
         ``first_generation``: where this process starts, > 0 on a resume; ``uri``:
-        ``--track-uri``, where the tracker sends its data, if it takes one)."""
+        ``--track-uri``, where the tracker sends its data, if it takes one;
+        ``experiment``: ``--track-experiment``, the group of runs, if it has one)."""
 
     def log(self, record: dict[str, Any]) -> None:
         """One generation's metrics record."""

@@ -24,6 +24,32 @@ ARTIFACTS = (CONFIG_FILE, METRICS_FILE, ARCHIVE_JSON, ARCHIVE_NPZ, PROVENANCE_FI
 """The run's files logged at the end (``report``: ``coevo report``'s default directory)."""
 
 
+def experiment_id(client, name: str) -> str:
+    """The id of the experiment ``name`` in ``client``'s store, created if missing (by
+    another process meanwhile too: a sweep's runs start together)."""
+    exp = client.get_experiment_by_name(name)
+    if exp is not None:
+        return exp.experiment_id
+    try:
+        return client.create_experiment(name)
+    except Exception:  # created by another run since: MLflow says RESOURCE_ALREADY_EXISTS
+        exp = client.get_experiment_by_name(name)
+        if exp is None:
+            raise
+        return exp.experiment_id
+
+
+def store_uri(path_or_uri: str | Path) -> str:
+    """A tracking URI: a URI as given, a path as a ``file:`` URI (then MLflow's file
+    store is allowed, ``MLFLOW_ALLOW_FILE_STORE``)."""
+    uri = str(path_or_uri)
+    if "://" not in uri and not uri.startswith("file:"):
+        uri = Path(uri).resolve().as_uri()
+    if uri.startswith("file:"):
+        os.environ.setdefault("MLFLOW_ALLOW_FILE_STORE", "true")
+    return uri
+
+
 class MLflowTracker(Tracker):
     @classmethod
     def check(cls) -> None:
@@ -32,7 +58,8 @@ class MLflowTracker(Tracker):
         except ImportError:
             raise TrackerUnavailable('the mlflow tracker needs MLflow: pip install "coevo[mlflow]"', name="mlflow") from None
 
-    def __init__(self, run_dir: Path, config: dict[str, Any], *, first_generation: int, uri: str | None) -> None:
+    def __init__(self, run_dir: Path, config: dict[str, Any], *, first_generation: int, uri: str | None,
+                 experiment: str | None = None) -> None:
         self.check()
         from mlflow.entities import Param
         from mlflow.tracking import MlflowClient
@@ -40,18 +67,14 @@ class MLflowTracker(Tracker):
         from coevo.config import flat_keys
 
         self.run_dir = Path(run_dir)
-        if uri is None:
-            uri = (self.run_dir / STORE_DIR).resolve().as_uri()
-        if uri.startswith("file:") or "://" not in uri:
-            os.environ.setdefault("MLFLOW_ALLOW_FILE_STORE", "true")
+        uri = store_uri(self.run_dir / STORE_DIR if uri is None else uri)
         self.client = MlflowClient(tracking_uri=uri)
         id_file = self.run_dir / RUN_ID_FILE
         if first_generation and id_file.is_file():  # a resume: the same MLflow run
             self.run_id = id_file.read_text().strip()
             self.client.update_run(self.run_id, status="RUNNING")
         else:
-            exp = self.client.get_experiment_by_name(EXPERIMENT)
-            exp_id = exp.experiment_id if exp is not None else self.client.create_experiment(EXPERIMENT)
+            exp_id = experiment_id(self.client, experiment or EXPERIMENT)
             run = self.client.create_run(exp_id, run_name=self.run_dir.name, tags={"coevo.run_dir": str(self.run_dir)})
             self.run_id = run.info.run_id
             id_file.write_text(self.run_id + "\n")

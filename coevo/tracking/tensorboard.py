@@ -23,7 +23,8 @@ class TensorBoardTracker(Tracker):
             raise TrackerUnavailable('the tensorboard tracker needs tensorboardX: pip install "coevo[tensorboard]"',
                                      name="tensorboardX") from None
 
-    def __init__(self, run_dir: Path, config: dict[str, Any], *, first_generation: int, uri: str | None) -> None:
+    def __init__(self, run_dir: Path, config: dict[str, Any], *, first_generation: int, uri: str | None,
+                 experiment: str | None = None) -> None:
         self.check()
         from tensorboardX import SummaryWriter
 

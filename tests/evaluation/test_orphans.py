@@ -12,6 +12,8 @@ import time
 import psutil
 import pytest
 
+pytestmark = pytest.mark.slow  # end to end: real coevo runs through the entry point
+
 START = {
     "batch": "from coevo.evaluation.batch_pool import BatchPool\np = BatchPool(6)\np.start()\n",
     "process": (

@@ -22,7 +22,7 @@ from rayhelpers import free_port, ray_environment, ray_node, wait_none_marked
 
 from coevo.evaluation.ray_backend import INSTALL_HINT, split_contiguous
 
-pytestmark = pytest.mark.ray
+pytestmark = [pytest.mark.ray, pytest.mark.slow]  # end to end: real clusters, real runs
 
 TINY = tiny_config(seed=5)
 

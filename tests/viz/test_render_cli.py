@@ -11,6 +11,8 @@ import pytest
 
 from vizhelpers import SEED, TERRAIN, coevo, pixel_std
 
+pytestmark = pytest.mark.slow  # end to end: real coevo runs through the entry point
+
 
 def _episode_steps(run, terrain: str, seed: int) -> int:
     """Control steps of the same episode by the reference rollout."""

@@ -11,6 +11,8 @@ import pytest
 
 from vizhelpers import coevo, pixel_std
 
+pytestmark = pytest.mark.slow  # end to end: real coevo runs through the entry point
+
 FIGURES = ("fitness.png", "morphology.png", "scores.png", "distances.png", "body.png", "grid.png")
 
 
