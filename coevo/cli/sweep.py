@@ -42,8 +42,6 @@ def sweep(
         extra = _tracking(track, track_uri, out, make=False)
         commands = {p.name: command(p, base, out, spec.workers, extra) for p in points}  # a changed point: one line
         if dry_run:
-            import shlex
-
             for name, cmd in commands.items():
                 typer.echo(f"{name}: {shlex.join(['coevo', *cmd[3:]])}")
             return

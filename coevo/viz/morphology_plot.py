@@ -13,6 +13,11 @@ import numpy as np
 from coevo.viz.style import new_figure, save_png
 
 
+def _generations(x: float, _pos=None) -> str:
+    """A generation tick: ``12500`` as ``12.5k`` from 10,000 on (long runs' labels stay apart)."""
+    return f"{x / 1000:g}k" if abs(x) >= 10_000 else f"{x:g}"
+
+
 def morphology_figure(
     generations: Sequence[int],
     morphologies: np.ndarray,
@@ -72,7 +77,8 @@ def morphology_figure(
 
     for ax in axes[-1]:
         ax.set_xlabel("generation")
-        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.xaxis.set_major_locator(MaxNLocator(nbins=4, integer=True))  # 4 labels fit a 3-inch panel to 6 digits
+        ax.xaxis.set_major_formatter(_generations)
     if not gens.size:
         fig.suptitle("the archive is empty: no individual validated yet")
     else:

@@ -104,3 +104,29 @@ def test_morphology_and_scores_figures_are_not_blank(tmp_path):
              score_grids("test", test, {t: rng.normal() for t in test[::2]})]
     img = iio.imread(scores_figure(grids, tmp_path / "s.png"))
     assert img.shape[1] > img.shape[0] and pixel_std(img) > 10
+
+
+@pytest.mark.parametrize("last", [30, 5000, 250_000])
+def test_morphology_tick_labels_do_not_overlap_on_long_runs(tmp_path, monkeypatch, last):
+    import numpy as np
+
+    from coevo.morphology import PARAM_NAMES
+    from coevo.viz import morphology_plot
+
+    seen = []
+
+    def check(fig, path, dpi):
+        fig.canvas.draw()
+        r = fig.canvas.get_renderer()
+        for ax in fig.axes:
+            boxes = [t.get_window_extent(r) for t in ax.get_xticklabels() if t.get_text() and t.get_visible()]
+            boxes.sort(key=lambda b: b.x0)
+            seen.append(len(boxes))
+            assert all(a.x1 < b.x0 for a, b in zip(boxes, boxes[1:])), [t.get_text() for t in ax.get_xticklabels()]
+        return path
+
+    monkeypatch.setattr(morphology_plot, "save_png", check)
+    gens = np.linspace(0, last, 40).astype(int)
+    morphology_plot.morphology_figure(gens, np.random.default_rng(0).uniform(0.1, 1, (40, 16)), PARAM_NAMES,
+                                      tmp_path / "m.png", last_generation=last)
+    assert seen and max(seen) >= 2
