@@ -7,9 +7,13 @@ from typing import Optional
 
 import typer
 
+import shlex
+
 from coevo.cli._errors import fail, user_errors, writable_dir
+from coevo.cli.signals import STOPS, stoppable, stopped
 
 
+@stoppable
 def sweep(
     sweep_file: Path = typer.Argument(..., help="The sweep file (TOML: base, seeds, set, workers and one table per arm, arms.NAME)."),
     out: Path = typer.Option(..., "--out", "-o", help="Directory of the sweep's runs (<arm>-s<seed>)."),
@@ -18,6 +22,8 @@ def sweep(
     parallel: int = typer.Option(1, "--parallel", "-p", help="local: runs at a time."),
     cpus_per_run: int = typer.Option(1, "--cpus-per-run", help="ray: CPUs each run reserves on its node."),
     dry_run: bool = typer.Option(False, "--dry-run", help="Print the runs and their commands; run nothing."),
+    track: Optional[str] = typer.Option(None, "--track", help="mlflow: every run in one MLflow store, one experiment named after --out."),
+    track_uri: Optional[str] = typer.Option(None, "--track-uri", help="mlflow: the store (a tracking URI or a directory); default OUT/mlruns."),
 ) -> None:
     """Run every arm with every seed; re-running resumes unfinished runs and keeps finished ones."""
     if backend not in ("local", "ray"):
@@ -34,10 +40,11 @@ def sweep(
         spec, base = load_sweep(sweep_file)
         points = plan(spec, base)
         check_sweep_out(out)  # before any run's checkpoint is looked for under it
-        commands = {p.name: command(p, base, out, spec.workers) for p in points}  # a changed point: one line
+        extra = _tracking(track, track_uri, out, make=False)
+        commands = {p.name: command(p, base, out, spec.workers, extra) for p in points}  # a changed point: one line
         if dry_run:
             for name, cmd in commands.items():
-                typer.echo(f"{name}: coevo {' '.join(cmd[3:])}")
+                typer.echo(f"{name}: {shlex.join(['coevo', *cmd[3:]])}")
             return
         if backend == "ray":
             from coevo.evaluation.ray_backend import INSTALL_HINT
@@ -48,24 +55,66 @@ def sweep(
                 raise ValueError(f"--backend ray: {INSTALL_HINT}") from None
         writable_dir(out, f"--out {out}")
         write_plan(out, sweep_file, spec, points)
+        _tracking(track, track_uri, out, make=True)
 
-    from coevo.sweep import error_file
+    from coevo.cli.sweep_status import Status
 
-    def done(name: str, code: int) -> None:
-        err = error_file(out, name)
-        typer.echo(f"{name}: " + ("done" if code == 0 else f"failed (exit {code}" + (f"; {err})" if err.is_file() else ")")))
+    status = Status(out, commands)
+    again = _again(sweep_file, out, backend, address, parallel, cpus_per_run)
+    again += "".join(f" {a} {shlex.quote(v)}" for a, v in (("--track", track), ("--track-uri", track_uri)) if v)
+    try:
+        if backend == "local":
+            from coevo.sweep import run_local
 
-    if backend == "local":
-        from coevo.sweep import run_local
+            codes = run_local(commands, out, parallel=parallel, on_done=status.done, on_start=status.started)
+        else:
+            with user_errors():
+                from coevo.sweep import run_ray
 
-        codes = run_local(commands, out, parallel=parallel, on_done=done)
-    else:
-        with user_errors():
-            from coevo.sweep import run_ray
-
-            codes = run_ray(points, base, out, workers=spec.workers, address=address, cpus_per_run=cpus_per_run,
-                            on_done=done)
+                for name in commands:
+                    status.started(name, "submitted to Ray: ")
+                codes = run_ray(points, base, out, workers=spec.workers, address=address, cpus_per_run=cpus_per_run,
+                                on_done=status.done, extra=extra)
+    except STOPS as exc:  # the runs are killed with the sweep; each resumes from its checkpoint
+        raise stopped(exc, f"{len(status.finished)} of {len(commands)} runs done; continue: {again}") from None
     failed = [n for n, c in codes.items() if c]
     typer.echo(f"{len(codes) - len(failed)} of {len(codes)} runs done in {out}" + (f"; failed: {', '.join(failed)}" if failed else ""))
     if failed:
         raise typer.Exit(1)
+
+
+def _tracking(track: str | None, uri: str | None, out: Path, make: bool) -> tuple[str, ...]:
+    """The runs' tracking options: one MLflow store (``uri``, default ``OUT/mlruns``) and
+    one experiment, the sweep directory's name, made now (the runs start together)."""
+    if track is None:
+        if uri is not None:
+            raise ValueError("--track-uri is for --track mlflow")
+        return ()
+    if track != "mlflow":
+        raise ValueError(f"--track {track!r}: a sweep tracks to mlflow (each run's own trackers: coevo train --track)")
+    from coevo.tracking import TRACKERS, TrackerUnavailable
+    from coevo.tracking.mlflow import experiment_id, store_uri
+
+    try:
+        TRACKERS.get("mlflow").check()
+    except TrackerUnavailable as exc:
+        raise ValueError(f"--track: {exc}") from None
+    name = Path(out).resolve().name
+    store = store_uri(uri or Path(out) / "mlruns")
+    if make:
+        from mlflow.tracking import MlflowClient
+
+        experiment_id(MlflowClient(tracking_uri=store), name)
+    return ("--track", "mlflow", "--track-uri", store, "--track-experiment", name)
+
+
+def _again(sweep_file: Path, out: Path, backend: str, address: str | None, parallel: int, cpus_per_run: int) -> str:
+    """The ``coevo sweep`` command that continues this one (the options that were not defaults)."""
+    import shlex
+
+    args = ["coevo", "sweep", str(sweep_file), "--out", str(out)]
+    args += ["--backend", backend] if backend != "local" else []
+    args += ["--address", address] if address else []
+    args += ["--parallel", str(parallel)] if parallel != 1 else []
+    args += ["--cpus-per-run", str(cpus_per_run)] if cpus_per_run != 1 else []
+    return shlex.join(args)

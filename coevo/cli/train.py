@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import shlex
-import time
 from datetime import datetime
 from pathlib import Path
 from typing import Optional
@@ -11,6 +10,8 @@ from typing import Optional
 import typer
 
 from coevo.cli._errors import fail, require_mujoco, user_errors, write_errors, writable_dir
+from coevo.cli.signals import STOPS, resume_line, stoppable, stopped
+from coevo.cli.train_progress import run_with_progress
 
 
 MAX_WORKERS = 4096
@@ -32,6 +33,7 @@ def _default_out() -> Path:
     raise FileExistsError(f"{base}: 999 runs started this second; give --out")
 
 
+@stoppable
 def train(
     config: Optional[Path] = typer.Option(None, "--config", "-c", help="Run config (TOML or YAML). None: the built-in quickstart."),
     set_: list[str] = typer.Option([], "--set", "-s", help="Override a config value: section.key=value (repeatable)."),
@@ -44,6 +46,7 @@ def train(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress display."),
     track: list[str] = typer.Option([], "--track", help="Also send each generation's metrics to a tracker: tensorboard, mlflow (repeatable)."),
     track_uri: Optional[str] = typer.Option(None, "--track-uri", help="Where the tracker writes (tensorboard: a log directory; mlflow: a tracking URI); default: under the run."),
+    track_experiment: Optional[str] = typer.Option(None, "--track-experiment", help="mlflow: the experiment the run goes in (default coevo; a sweep's: the sweep's name)."),
 ) -> None:
     """Co-evolve body and brain; with no --config, the quickstart (about six minutes on 2 cores)."""
     require_mujoco()
@@ -132,10 +135,13 @@ def train(
                 trainer = Trainer(cfg, run_dir, evaluator=evaluator)
                 trainer.start()
                 record_provenance(run_dir)
-        tracking = _start_tracking(tracker_types, trainer, track_uri)
+        tracking = _start_tracking(tracker_types, trainer, track_uri, track_experiment)
         try:
             with write_errors():
-                reason = _run_with_progress(trainer, quiet, tracking)
+                reason = run_with_progress(trainer, quiet, tracking)
+        except STOPS as exc:  # the loop's files are flushed by now (Trainer.run)
+            extra = ["--backend", backend, *(["--address", address] if address else [])] if backend != "batch" else []
+            raise stopped(exc, resume_line(trainer.run_dir, extra)) from None
         finally:
             if tracking is not None:
                 tracking.close()
@@ -153,7 +159,7 @@ def _warn(message: str) -> None:
     print(f"warning: {message}", file=sys.stderr)
 
 
-def _start_tracking(types: list, trainer, uri: str | None):
+def _start_tracking(types: list, trainer, uri: str | None, experiment: str | None = None):
     """The run's trackers, started and fed on their own thread (``coevo.tracking.Tracking``),
     or None; one that cannot start or fails is a warning, never the run's end."""
     if not types:
@@ -165,65 +171,11 @@ def _start_tracking(types: list, trainer, uri: str | None):
     config = trainer.config.model_dump(mode="json")
     starters = []
     for t in types:
-        start = functools.partial(t, trainer.run_dir, config, first_generation=trainer.state.generation, uri=uri)
+        start = functools.partial(t, trainer.run_dir, config, first_generation=trainer.state.generation, uri=uri,
+                                  experiment=experiment)
         start.name = t.__name__  # type: ignore[attr-defined]
         starters.append(start)
     return Tracking(starters, _warn)
-
-
-def _run_with_progress(trainer, quiet: bool, tracking=None) -> str:
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
-    console = Console(stderr=True)
-    if quiet:
-        return trainer.run(on_generation=None if tracking is None else lambda tr, rec: tracking.log(rec))
-    if console.width >= 116:
-        columns = [
-            TextColumn("gen {task.fields[gen]}"),
-            BarColumn(bar_width=24),
-            TextColumn("best {task.fields[best]:>8}  mean {task.fields[mean]:>8}  g {task.fields[g]:>8}  archive {task.fields[arch]}"),
-            TextColumn("{task.fields[sps]} steps/s"),
-            TimeElapsedColumn(),
-            TextColumn("left"),
-            TimeRemainingColumn(),
-        ]
-    else:  # a narrow terminal (80 columns): tighter, without the elapsed time, time left kept
-        columns = [
-            TextColumn("gen {task.fields[gen]}"),
-            BarColumn(bar_width=6),
-            TextColumn("best {task.fields[best]} mean {task.fields[mean]} g {task.fields[g]} A {task.fields[arch]}"),
-            TextColumn("{task.fields[sps]}/s"),
-            TextColumn("left"),
-            TimeRemainingColumn(),
-        ]
-    last_g = ["-"]
-    t_start = time.perf_counter()
-    steps0 = trainer.state.env_steps
-
-    with Progress(*columns, console=console, transient=False) as progress:
-        task = progress.add_task(
-            "train", total=1000, completed=int(1000 * trainer.fraction_done()),
-            gen=trainer.state.generation, best="-", mean="-", g="-", arch=len(trainer.archive.entries), sps="-",
-        )
-
-        def on_generation(tr, rec) -> None:
-            if tracking is not None:
-                tracking.log(rec)
-            if rec["generalist_score"] is not None:
-                last_g[0] = f"{rec['generalist_score']:.1f}"
-            elapsed = time.perf_counter() - t_start
-            sps = (tr.state.env_steps - steps0) / elapsed if elapsed > 0 else 0.0
-            progress.update(
-                task, completed=int(1000 * tr.fraction_done()), gen=rec["generation"],
-                best=_fmt(rec["best"]), mean=_fmt(rec["mean"]), g=last_g[0], arch=rec["archive_size"], sps=f"{sps:,.0f}",
-            )
-
-        return trainer.run(on_generation)
-
-
-def _fmt(x) -> str:
-    return "-" if x is None else f"{x:.1f}"
 
 
 def _summary(trainer, reason: str) -> None:

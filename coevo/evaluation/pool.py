@@ -80,6 +80,7 @@ def _init_worker(parent_pid: int | None = None) -> None:
     ``OMP_NUM_THREADS`` here would have no effect.) The installed plugins are
     imported, so their members run here as in the parent."""
     die_with_parent(parent_pid)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the command's to handle (coevo.cli.signals)
     from threadpoolctl import threadpool_limits
 
     from coevo.plugins import load_plugins
