@@ -14,6 +14,8 @@ import pytest
 
 from clihelpers import coevo, write_tiny
 
+pytestmark = pytest.mark.slow  # real coevo commands (the quick subset: pytest -m "not slow")
+
 
 def refused(p, needle: str) -> None:
     assert p.returncode != 0, p.stdout

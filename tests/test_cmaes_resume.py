@@ -15,6 +15,8 @@ import pytest
 
 from tests.clihelpers import TINY_TERRAIN, assert_same_run, coevo, entry_point, metrics
 
+pytestmark = pytest.mark.slow  # runs killed and resumed (the quick subset: pytest -m "not slow")
+
 GENERATIONS = 6
 
 _CMAES = f"""

@@ -16,6 +16,8 @@ from tests.clihelpers import coevo, metrics, write_tiny
 from coevo.rundir import LinkRefused, RunLock, _temp_file, append_line, clean_stale_temp_files
 from coevo.sweep import read_plan
 
+pytestmark = pytest.mark.slow  # real coevo commands (the quick subset: pytest -m "not slow")
+
 
 def one_line(p) -> str:
     """The refusal of a failed command: exit 2, no traceback, one ``error:`` line."""

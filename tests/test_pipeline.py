@@ -17,6 +17,8 @@ from coevo.config import load_config
 from coevo.evaluation.backends import make_evaluator
 from coevo.trainer import Trainer
 
+pytestmark = pytest.mark.slow  # whole runs compared bit for bit (the quick subset: pytest -m "not slow")
+
 BASE = {
     "seed": 5,
     "budget": {"generations": 9},

@@ -14,6 +14,8 @@ import pytest
 from clihelpers import assert_same_run, coevo
 from pluginhelpers import EXAMPLE, dist_site, example_site, plugin_config, with_path
 
+pytestmark = pytest.mark.slow  # real coevo commands, Ray clusters (the quick subset: pytest -m "not slow")
+
 
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory) -> dict:

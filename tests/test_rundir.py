@@ -20,6 +20,8 @@ from coevo.rundir import (
     record_provenance, version_changes,
 )
 
+pytestmark = pytest.mark.slow  # real coevo commands on run directories (the quick subset: pytest -m "not slow")
+
 HOLD = "import sys, time; from coevo.rundir import RunLock; l = RunLock(sys.argv[1]).acquire(); print('held', flush=True); time.sleep(60)"
 
 

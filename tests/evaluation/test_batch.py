@@ -20,6 +20,8 @@ from coevo.evaluation.pool import LocalEvaluator
 from coevo.evaluation.rollout import rollout
 from coevo.terrains.base import TerrainData
 
+pytestmark = pytest.mark.slow  # worker pools, killed workers, whole runs (the quick subset: pytest -m "not slow")
+
 STUDY = {"terminate_when_unhealthy": False, "healthy_reward": 0.0, "contact_cost_weight": 0.0}
 # the study's terminations, with a short stall window so that stalls happen in short episodes
 SHORT = {**STUDY, "stall_window": 25, "flip_threshold": -0.75}
