@@ -34,6 +34,20 @@ validate_from = {validate_from}
 """
 
 
+_TINY_SWEEP = """
+seeds = {seeds}
+set = ["budget.generations={generations}", "env.episode_steps=25", "optimizer.popsize=6", 'training.terrains=["flat"]']
+workers = 1
+[arms.a]
+set = []
+"""
+
+
+def tiny_sweep(generations: int = 2, seeds: tuple[int, ...] = (0, 1)) -> str:
+    """A sweep file of one arm: 6 individuals x 25 steps on flat ground, per seed."""
+    return _TINY_SWEEP.format(seeds=list(seeds), generations=generations)
+
+
 def tiny_config(seed: int = 3, generations: int = 4, validate_from: int = 0) -> str:
     """A run of 6 individuals x 2 environments x 25 steps for a few generations."""
     return _TINY.format(seed=seed, generations=generations, validate_from=validate_from, terrain=TINY_TERRAIN)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from clihelpers import coevo, entry_point, metrics, pty_run, write_tiny
+from clihelpers import coevo, entry_point, metrics, pty_run, tiny_sweep, write_tiny
 
 pytestmark = pytest.mark.slow
 
@@ -76,17 +76,8 @@ def test_ctrl_c_on_a_terminal_says_how_to_resume_and_the_command_resumes(tmp_pat
     _check_resumes(_continue_command(out, "train"), tmp_path / "run", tmp_path)
 
 
-SWEEP = """
-seeds = [0, 1]
-set = ["budget.generations={gens}", "env.episode_steps=25", "optimizer.popsize=6", 'training.terrains=["flat"]']
-workers = 1
-[arms.a]
-set = []
-"""
-
-
 def test_a_stopped_sweep_says_how_to_continue(tmp_path):
-    (tmp_path / "s.toml").write_text(SWEEP.format(gens=SWEEP_GENERATIONS))
+    (tmp_path / "s.toml").write_text(tiny_sweep(SWEEP_GENERATIONS))
     proc = subprocess.Popen([*entry_point(), "sweep", "s.toml", "--out", "sw"], cwd=tmp_path,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     _wait_for_lines(tmp_path / "sw" / "a-s0" / "metrics.jsonl", 2, lambda: proc.poll() is None)
@@ -102,13 +93,13 @@ def test_a_stopped_sweep_says_how_to_continue(tmp_path):
     assert re.search(r"a-s0: done \(resumed\), g = \S+, median distance \S+ m \(generation \d+\), \d+ s", p.stdout)
     again = coevo("sweep", "s.toml", "--out", "sw", cwd=tmp_path)
     assert "a-s0: kept" in again.stdout and "a-s1: kept" in again.stdout
-    (tmp_path / "s.toml").write_text(SWEEP.format(gens=SWEEP_GENERATIONS + 1))
+    (tmp_path / "s.toml").write_text(tiny_sweep(SWEEP_GENERATIONS + 1))
     more = coevo("sweep", "s.toml", "--out", "sw", cwd=tmp_path)
     assert "a-s0: extended" in more.stdout and "a-s0: done (extended)" in more.stdout
 
 
 def test_dry_run_prints_commands_that_run_as_pasted(tmp_path):
-    (tmp_path / "s.toml").write_text(SWEEP.format(gens=1))
+    (tmp_path / "s.toml").write_text(tiny_sweep(1))
     p = coevo("sweep", "s.toml", "--out", "sw", "--dry-run", cwd=tmp_path)
     lines = p.stdout.splitlines()
     assert [l.split(":")[0] for l in lines] == ["a-s0", "a-s1"]

@@ -11,21 +11,12 @@ from pathlib import Path
 
 import pytest
 
-from clihelpers import entry_point, metrics
+from clihelpers import entry_point, metrics, tiny_sweep
 from rayhelpers import free_port, marked_processes, private_home, readme_ray_commands
 
 pytestmark = [pytest.mark.ray, pytest.mark.slow]
 
 README = Path(__file__).resolve().parents[1] / "README.md"
-
-SWEEP = """
-seeds = [0, 1]
-set = ["budget.generations=2", "env.episode_steps=25", "optimizer.popsize=6", 'training.terrains=["flat"]']
-workers = 1
-[arms.a]
-set = []
-"""
-
 
 def _bin(name: str) -> str:
     return str(Path(sys.executable).parent / name)
@@ -41,7 +32,7 @@ def test_the_readme_cluster_commands_run_as_written(tmp_path):
     def here(argv: list[str]) -> list[str]:  # HEAD is this host; 6379 a free port
         return [a.replace("HEAD", "127.0.0.1").replace("6379", port) for a in argv]
 
-    (tmp_path / "tiny.sweep.toml").write_text(SWEEP)
+    (tmp_path / "tiny.sweep.toml").write_text(tiny_sweep())
     with private_home() as env:
         for c in ray_cmds:
             p = subprocess.run([_bin("ray"), *here(c)[1:]], env=env, cwd=tmp_path, capture_output=True, text=True,
@@ -60,7 +51,7 @@ def test_the_readme_cluster_commands_run_as_written(tmp_path):
 
 
 def test_a_local_ray_instance_writes_no_token_file(tmp_path):
-    (tmp_path / "tiny.sweep.toml").write_text(SWEEP.replace("seeds = [0, 1]", "seeds = [0]"))
+    (tmp_path / "tiny.sweep.toml").write_text(tiny_sweep(seeds=(0,)))
     with private_home() as env:
         p = subprocess.run([*entry_point(), "sweep", "tiny.sweep.toml", "--out", "sw", "--backend", "ray"], env=env,
                            cwd=tmp_path, capture_output=True, text=True, timeout=900)
