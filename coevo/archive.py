@@ -77,11 +77,56 @@ class Partition:
 
 @dataclass
 class Archive:
+    """G and its partitions, and the rule that grows G (``offer``).
+
+    ``since_improvement`` counts the generations, from ``training.validate_from`` on,
+    since the current phase's last append (or since the phase began): partitioning's
+    patience. It travels in the checkpoint (``coevo.checkpoint``), not in archive.json."""
+
     entries: list[ArchiveEntry] = field(default_factory=list)
     partitions: list[Partition] = field(default_factory=list)
+    since_improvement: int = 0
 
     def phase_entries(self, phase: int) -> list[ArchiveEntry]:
         return [e for e in self.entries if e.phase == phase]
+
+    def best_score(self, phase: int) -> float | None:
+        """The score a candidate of ``phase`` must beat: the phase's last entry's
+        (scores only rise within a phase), or None before the phase's first entry."""
+        for e in reversed(self.entries):
+            if e.phase == phase:
+                return e.score
+        return None
+
+    def offer(self, entry: ArchiveEntry | None, *, count: bool = True) -> bool:
+        """The improvement rule, for one generation: ``entry`` (a validated candidate,
+        its ``index`` ignored; None when the generation did not validate) is appended
+        when its score is finite and beats ``best_score(entry.phase)`` (the first of a
+        phase needs only be finite; a phase does not compete with the ones before).
+        Returns whether it was appended. An append resets ``since_improvement``; a
+        generation without one adds one to it when ``count`` (from
+        ``training.validate_from`` on)."""
+        if entry is not None and math.isfinite(entry.score):
+            best = self.best_score(entry.phase)
+            if best is None or entry.score > best:
+                entry.index = len(self.entries)
+                self.entries.append(entry)
+                self.since_improvement = 0
+                return True
+        if count:
+            self.since_improvement += 1
+        return False
+
+    def close_phase(self, phase: int, terrains: list[str], *, more: bool) -> Partition:
+        """Record that ``phase``'s generalist (its last entry) owns ``terrains``; when
+        training goes on (``more``: a next phase), the next phase starts with nothing
+        counted toward its patience."""
+        owner = self.phase_entries(phase)[-1]
+        part = Partition(phase, list(terrains), owner.index)
+        self.partitions.append(part)
+        if more:
+            self.since_improvement = 0
+        return part
 
     def select(self, which: str | int = "last") -> ArchiveEntry:
         """``last`` (the generalist: the last entry), ``best`` (highest score), or an index."""
