@@ -3,8 +3,9 @@ temp file, fsynced and renamed, so a kill at any moment leaves the previous one.
 
 It holds the optimizer's state (its arrays as ``opt.<name>``), the archive (its
 arrays as ``archive.<name>``) and one JSON document (``state_json``): the format,
-the config the run was made with, the trainer's state, the optimizer's scalars and
-the archive's index. A resume continues only the run it was made with
+the config the run was made with, the trainer's state (`TrainerState`'s fields and
+the archive's counters, `ARCHIVE_COUNTERS`), the optimizer's scalars and the
+archive's index. A resume continues only the run it was made with
 (`check_resumable`) and keeps the metrics records of the generations before it
 (`records_before`).
 """
@@ -42,8 +43,6 @@ class TrainerState:
     phase_generation: int = 0
     train_envs: list[str] = field(default_factory=list)
     val_envs: list[str] = field(default_factory=list)
-    best_g: float | None = None
-    since_improvement: int = 0
     evaluations: int = 0
     env_steps: int = 0
     wall_s: float = 0.0
@@ -52,20 +51,29 @@ class TrainerState:
     obs_stats: dict | None = None  # ObsStats.to_json(): observation normalisation's running sums
 
 
+ARCHIVE_COUNTERS = ("best_g", "since_improvement")
+"""Keys of the trainer document that are the archive's: ``since_improvement``
+(``Archive.since_improvement``) and ``best_g``, the current phase's best score
+(``Archive.best_score``, written for readers of the format; a resume derives it from
+the entries). Checkpoints of every coevo version hold both."""
+
+
 @dataclass(frozen=True)
 class Checkpoint:
     """What a checkpoint holds, read back (`read_checkpoint`)."""
 
     config: dict[str, Any] | None  # the run's config as JSON (None: written before configs were kept)
-    trainer: dict[str, Any]  # TrainerState's fields
+    trainer: dict[str, Any]  # TrainerState's fields (ARCHIVE_COUNTERS are read into archive)
     optimizer: dict[str, Any]  # the optimizer's state_dict
     archive: Archive
 
 
 def checkpoint_bytes(*, config: dict[str, Any], trainer: dict[str, Any], optimizer: dict[str, Any],
                      archive: Archive, param_names: list[str]) -> bytes:
-    """The checkpoint file's bytes (see the module's docstring for the layout); the
-    trainer writes them with ``archive.atomic_write_bytes``."""
+    """The checkpoint file's bytes (see the module's docstring for the layout);
+    ``trainer``: `TrainerState`'s fields. The trainer writes them with
+    ``archive.atomic_write_bytes``."""
+    trainer = {**trainer, "best_g": archive.best_score(trainer["phase"]), "since_improvement": archive.since_improvement}
     arrays: dict[str, np.ndarray] = {}
     scalars: dict[str, Any] = {}
     for k, v in optimizer.items():
@@ -102,6 +110,9 @@ def read_checkpoint(path: Path) -> Checkpoint:
         arch = Archive.from_parts(doc["archive"], {k[8:]: v for k, v in arrays.items() if k.startswith("archive.")})
     except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as exc:
         raise ValueError(f"{path}: state_json: the archive is corrupt ({_what(exc)})") from None
+    trainer = dict(trainer)
+    arch.since_improvement = trainer.pop("since_improvement", 0)
+    trainer.pop("best_g", None)  # the phase's last entry's score: the archive holds it
     return Checkpoint(doc.get("config"), trainer, opt, arch)
 
 
@@ -112,15 +123,16 @@ _COUNTS = ("generation", "phase", "phase_generation", "since_improvement", "eval
 
 
 def check_trainer_state(trainer: Any, path: Path) -> dict[str, Any]:
-    """The checkpoint's trainer state if it is `TrainerState`'s fields with values of
-    their types (counts 0..`MAX_COUNT`), else a ValueError naming the file and field."""
+    """The checkpoint's trainer state if it is `TrainerState`'s fields and
+    `ARCHIVE_COUNTERS` with values of their types (counts 0..`MAX_COUNT`), else a
+    ValueError naming the file and field."""
     import math
     from dataclasses import fields
 
     where = f"{path}: state_json: trainer"
     if not isinstance(trainer, dict):
         raise ValueError(f"{where} must be an object (got {type(trainer).__name__})")
-    known = {f.name for f in fields(TrainerState)}
+    known = {f.name for f in fields(TrainerState)} | set(ARCHIVE_COUNTERS)
     extra = sorted(str(k) for k in set(trainer) - known)
     if extra:
         raise ValueError(f"{where}: unknown key {extra[0][:80]!r} (a checkpoint of another coevo, or edited)")
@@ -134,7 +146,7 @@ def check_trainer_state(trainer: Any, path: Path) -> dict[str, Any]:
             raise ValueError(f"{where}.{key}: must be a list of terrain specs (got {_short(v)})")
     for key, allowed in (("best_g", (int, float, type(None))), ("wall_s", (int, float)), ("finished", (bool,)),
                          ("stop_reason", (str, type(None))), ("obs_stats", (dict, type(None)))):
-        v = trainer.get(key, TrainerState.__dataclass_fields__[key].default)
+        v = trainer.get(key, None if key == "best_g" else TrainerState.__dataclass_fields__[key].default)
         if not isinstance(v, allowed) or isinstance(v, bool) and bool not in allowed:
             raise ValueError(f"{where}.{key}: wrong type (got {_short(v)})")
     if not (isinstance(trainer.get("wall_s", 0.0), (int, float)) and math.isfinite(trainer.get("wall_s", 0.0))

@@ -38,7 +38,7 @@ class Batch:
 
 @dataclass
 class Planned:
-    """A generation asked and decoded (``Trainer.plan``): its training episodes to run."""
+    """A generation asked and decoded (``Algorithm.plan``): its training episodes to run."""
 
     generation: int
     phase: int
@@ -52,7 +52,7 @@ class Planned:
 
 @dataclass
 class Learned:
-    """A generation told (``Trainer.learn``): its training outcome and, on a validating
+    """A generation told (``Algorithm.learn``): its training outcome and, on a validating
     generation, the candidate's validation episodes to run."""
 
     plan: Planned
@@ -67,7 +67,7 @@ class Learned:
 
 @dataclass
 class Candidate:
-    """The individual a validating generation scores on V (``Trainer._candidate``): its
+    """The individual a validating generation scores on V (``Algorithm._candidate``): its
     genome, its controller as run (``(1, n_params)``) and the handler's ``Prepared`` (one row)."""
 
     genome: np.ndarray

@@ -1,7 +1,11 @@
 """Environment partitioning (Triebold et al.): when the current phase's generalist
 has not improved for ``patience`` generations, the environments on which it scores
 at least mean − std of its validation scores become a partition it owns; they
-leave E and V, and the next phase trains on the rest, until E is empty."""
+leave E and V, and the next phase trains on the rest, until E is empty.
+
+``choose`` decides (it changes nothing); ``advance`` moves the trainer's state to
+the next phase (the one object it changes); the archive records the partition
+itself (``Archive.close_phase``). ``coevo.algorithm`` calls the three in turn."""
 
 from __future__ import annotations
 
@@ -9,32 +13,36 @@ from typing import Any
 
 import numpy as np
 
-from coevo.archive import Archive, Partition
+from coevo.archive import Archive
 
 
-def take(state: Any, archive: Archive, config: Any) -> list[str] | None:
-    """Partition now if ``config`` (``PartitionConfig``) says so: record the partition
-    in ``archive`` and move ``state`` (``TrainerState``) to the next phase, or finish
-    it (``stop_reason = "partitioned"``) when no environment is left; returns the
-    environments taken, or None when it is not time."""
-    entries = archive.phase_entries(state.phase)
-    if not config.enabled or state.since_improvement < config.patience or not entries:
+def choose(archive: Archive, phase: int, val_envs: list[str], config: Any) -> list[str] | None:
+    """The environments ``phase``'s generalist (its last entry in ``archive``) takes
+    now, or None when it is not time: partitioning off (``config``, a
+    ``PartitionConfig``), fewer than ``patience`` generations without improvement
+    (``archive.since_improvement``), or no entry in the phase yet. Taken: the
+    environments of ``val_envs`` it scores ≥ mean − std of its finite scores there
+    (−inf when none is finite); all of ``val_envs`` when that takes none (NaN scores)."""
+    entries = archive.phase_entries(phase)
+    if not config.enabled or archive.since_improvement < config.patience or not entries:
         return None
     owner = entries[-1]
-    s = np.array([owner.scores[v] for v in state.val_envs])
+    s = np.array([owner.scores[v] for v in val_envs])
     finite = np.isfinite(s)
     thr = float(np.mean(s[finite]) - np.std(s[finite])) if finite.any() else -np.inf
-    taken = [v for v, x in zip(state.val_envs, s) if x >= thr]
-    if not taken:  # every score non-finite: the whole rest goes
-        taken = list(state.val_envs)
-    archive.partitions.append(Partition(state.phase, taken, owner.index))
+    taken = [v for v, x in zip(val_envs, s) if x >= thr]
+    return taken or list(val_envs)  # nothing met the threshold (NaN scores): the whole rest goes
+
+
+def advance(state: Any, taken: list[str]) -> bool:
+    """Move ``state`` (``TrainerState``) past a partition of ``taken``: they leave E and
+    V; then the next phase begins, or, when E or V is empty, the run is finished
+    (``stop_reason = "partitioned"``). Returns whether training goes on."""
     state.train_envs = [e for e in state.train_envs if e not in taken]
     state.val_envs = [v for v in state.val_envs if v not in taken]
     if not state.train_envs or not state.val_envs:
         state.finished, state.stop_reason = True, "partitioned"
-        return taken
+        return False
     state.phase += 1
     state.phase_generation = 0
-    state.since_improvement = 0
-    state.best_g = None
-    return taken
+    return True

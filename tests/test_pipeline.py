@@ -1,5 +1,5 @@
 """``Trainer.run`` overlaps each generation's validation with the next generation's
-training (``coevo.pipeline``): its files must be bit for bit those of ``Trainer.step``
+training (``coevo.trainer``): its files must be bit for bit those of ``Trainer.step``
 one generation after the other, including where the overlapped generation is dropped
 (partitioning, a budget reached by the validation's steps)."""
 
