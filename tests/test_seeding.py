@@ -1,0 +1,67 @@
+"""One seed drives everything (``coevo.seeding``): children addressable as
+``SeedSequence.spawn`` hands them out, distinct per component, and the ones the
+algorithm uses where the docs say."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from coevo.algorithm import Algorithm
+from coevo.config import load_config
+from coevo.seeding import EPISODES, EVALUATION, INIT, OPTIMIZER, SCHEDULE, VALIDATION, child_seed, int_seed
+
+BASE = {"seed": 21, "budget": {"generations": 3}, "optimizer": {"kind": "snes", "popsize": 4},
+        "training": {"terrains": ["flat", "hills:floor_height=2,scale=10", "rough:block_size=3,floor_height=0.2"],
+                     "schedule": "random", "envs_per_generation": 2}}
+
+
+def state(ss: np.random.SeedSequence) -> list[int]:
+    return ss.generate_state(4).tolist()
+
+
+def test_a_child_is_what_spawn_hands_out_at_that_key():
+    root = np.random.SeedSequence(7)
+    kids = np.random.SeedSequence(7).spawn(5)
+    for k in range(5):
+        assert state(child_seed(root, k)) == state(kids[k])
+    grand = kids[EPISODES].spawn(13)[12]
+    assert state(child_seed(root, EPISODES, 12)) == state(grand)
+
+
+def test_a_child_does_not_depend_on_what_was_spawned_before():
+    root = np.random.SeedSequence(7)
+    before = state(child_seed(root, OPTIMIZER, 3))
+    root.spawn(10)  # moves the spawn counter; an address does not use it
+    assert state(child_seed(root, OPTIMIZER, 3)) == before
+
+
+def test_components_generations_and_roots_get_distinct_seeds():
+    root = np.random.SeedSequence(7)
+    keys = [(c, i) for c in (INIT, OPTIMIZER, EPISODES, SCHEDULE, VALIDATION, EVALUATION) for i in range(20)]
+    seeds = {int_seed(child_seed(root, *k)) for k in keys}
+    assert len(seeds) == len(keys)
+    assert int_seed(child_seed(np.random.SeedSequence(8), EPISODES, 0)) != int_seed(child_seed(root, EPISODES, 0))
+    assert all(0 <= s < 2**32 for s in seeds)
+
+
+def test_the_algorithm_draws_its_seeds_at_the_documented_keys():
+    algo = Algorithm(load_config(base=BASE))
+    root = np.random.SeedSequence(21)
+    val = algo.config.training.terrains
+    assert list(algo.val_seed.values()) == [int_seed(child_seed(root, VALIDATION, k)) for k in range(len(val))]
+    plan = algo.plan(6, 0)
+    want = {int_seed(child_seed(root, EPISODES, 6)), int_seed(child_seed(root, EPISODES, 6, 1))}
+    assert {job.seed for job in plan.train.jobs} == want  # generation 6's two environments
+    g = algo.config.genome
+    x0 = np.random.default_rng(child_seed(root, INIT, 0)).uniform(g.init_low, g.init_high, algo.n_genes)
+    assert np.array_equal(np.asarray(Algorithm(load_config(base=BASE)).optimizer.mean), x0)
+
+
+def test_the_same_seed_plans_the_same_generation_and_another_seed_does_not():
+    a, b = Algorithm(load_config(base=BASE)), Algorithm(load_config(base=BASE))
+    c = Algorithm(load_config(base={**BASE, "seed": 22}))
+    pa, pb, pc = a.plan(0, 0), b.plan(0, 0), c.plan(0, 0)
+    assert np.array_equal(pa.genomes, pb.genomes) and pa.envs == pb.envs
+    assert [j.seed for j in pa.train.jobs] == [j.seed for j in pb.train.jobs]
+    assert not np.array_equal(pa.genomes, pc.genomes)
+    assert [j.seed for j in pa.train.jobs] != [j.seed for j in pc.train.jobs]
