@@ -15,7 +15,8 @@ itself (a bug, a bad job) is not retried: ``map`` raises it.
 
 Ray: without ``address`` the first ``map`` starts a local Ray instance
 (``ray.init(num_cpus=..., include_dashboard=False, log_to_driver=False)``) and
-``close`` shuts it down; with ``address`` it joins that cluster and ``close`` only
+``close`` shuts it down (and ``coevo.evaluation.ray_reaper`` takes it down within
+seconds if this process is killed, SIGKILL included); with ``address`` it joins that cluster and ``close`` only
 disconnects. A process already connected to Ray uses that connection and leaves it
 open. Ray is imported when a ``RayEvaluator`` is made, never at module import; it
 is an optional extra (``pip install "coevo[ray]"``).
@@ -176,6 +177,7 @@ class RayEvaluator:
         self._actor_cls = None
         self._shutdown_on_close = False
         self._untoken: Callable[[], None] = lambda: None  # private_local_token's undo
+        self._reaper = None  # coevo.evaluation.ray_reaper.Reaper of a local instance
         e = self._ray.exceptions
         # an actor (or its worker, or its node) is gone; the episode code did not fail
         self._actor_errors = tuple(
@@ -199,7 +201,17 @@ class RayEvaluator:
             if self.address is None:
                 cpus = self.num_cpus or (self.num_actors * self.threads if self.num_actors else None)
                 self._untoken = private_local_token()  # no ~/.ray/auth_token written
-                ray.init(num_cpus=cpus, include_dashboard=False, **common)
+                from coevo.evaluation.ray_reaper import Reaper
+
+                self._reaper = Reaper()  # the instance dies with this process, even on SIGKILL
+                self._reaper.start()
+                try:
+                    ray.init(num_cpus=cpus, include_dashboard=False, **common)
+                except BaseException:
+                    self._reaper.stop()
+                    self._reaper = None
+                    raise
+                self._reaper.watch_new_children()
             else:
                 ray.init(address=self.address, **common)
             self._shutdown_on_close = True
@@ -284,6 +296,9 @@ class RayEvaluator:
             self._ray.shutdown()
             self._shutdown_on_close = False
             self._untoken()
+        if self._reaper is not None:
+            self._reaper.stop()
+            self._reaper = None
 
     def __enter__(self) -> "RayEvaluator":
         return self

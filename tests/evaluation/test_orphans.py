@@ -62,3 +62,30 @@ def test_workers_beyond_the_cpus_are_capped_and_absurd_counts_refused(tmp_path):
     bad = coevo("train", "--config", str(cfg), "--out", str(tmp_path / "x"), "--workers", "100000", check=False)
     assert bad.returncode == 2 and "--workers" in bad.stderr and "Traceback" not in bad.stderr
     assert len(bad.stderr.strip().splitlines()) == 1 and not (tmp_path / "x").exists()
+
+
+RAY_DRIVER = (
+    "import numpy as np\nfrom coevo.evaluation.contract import Job\nfrom coevo.evaluation.ray_backend import RayEvaluator\n"
+    "from coevo.morphology import DEFAULT_MORPHOLOGY\n"
+    "ev = RayEvaluator(num_actors=1)\n"
+    "ev.map([Job(DEFAULT_MORPHOLOGY, np.zeros(728), 'flat', k, {}, 20) for k in range(2)])\n"
+    "print('READY', flush=True)\nimport time\ntime.sleep(300)\n"
+)
+
+
+def test_a_local_ray_instance_dies_with_a_sigkilled_driver():
+    """Ray's agents (DashboardAgent, RuntimeEnvAgent) alone linger ~60 s after the
+    driver's SIGKILL; coevo's reaper takes every process of the instance down."""
+    pytest.importorskip("ray")
+    proc = subprocess.Popen([sys.executable, "-c", RAY_DRIVER], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "READY"
+        parent = psutil.Process(proc.pid)
+        seen = parent.children(recursive=True)
+        names = " ".join(p.name() for p in seen)
+        assert "raylet" in names and any("Agent" in " ".join(p.cmdline()) for p in seen), names
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(10)
+    gone, alive = psutil.wait_procs(seen, timeout=30)
+    assert not alive, [(p.pid, p.cmdline()) for p in alive]
