@@ -143,6 +143,8 @@ def test_a_full_disk_is_one_line(tmp_path: Path):
 @pytest.mark.parametrize("args, needle", [
     (["render", "--seed", "-1", "--out", "x.gif"], "--seed"),
     (["render", "--width", "100000", "--out", "x.gif"], "--width"),
+    (["render", "--width", "0", "--out", "x.gif"], "--width"),  # 0 is not the default size
+    (["render", "--height", "0", "--out", "x.gif"], "--width"),  # the message names width and height
 ])
 def test_render_arguments(done: Path, tmp_path: Path, args, needle: str):
     p = coevo(*args[:1], "--archive", str(done), *args[1:], cwd=tmp_path, check=False)

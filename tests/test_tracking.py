@@ -114,3 +114,21 @@ def test_a_sweep_logs_every_run_to_one_mlflow_experiment(tmp_path: Path):
     assert history == {r["generation"]: r["best"] for r in recs}
     bad = coevo("sweep", str(tmp_path / "s.toml"), "--out", str(out), "--track", "tensorboard", check=False)
     assert bad.returncode == 2 and "--track" in bad.stderr
+
+
+def test_an_mlflow_run_id_file_that_is_a_link_is_not_followed(tmp_path: Path):
+    """A resume that finds ``mlflow-run-id`` replaced by a link warns (the tracker does
+    not start) and neither reads nor writes through it; the run goes on."""
+    pytest.importorskip("mlflow")
+    cfg, run = write_tiny(tmp_path, generations=1), tmp_path / "run"
+    coevo("train", "-c", str(cfg), "--out", str(run), "--workers", "1", "-q", "--track", "mlflow")
+    before = metrics(run)[-1]["generation"]
+    victim = tmp_path / "victim"
+    victim.write_text("keep\n")
+    (run / "mlflow-run-id").unlink()
+    (run / "mlflow-run-id").symlink_to(victim)
+    p = coevo("train", "--resume", str(run), "--set", "budget.generations=2", "--workers", "1", "-q",
+              "--track", "mlflow")
+    assert "symbolic link" in p.stdout + p.stderr
+    assert victim.read_text() == "keep\n"
+    assert metrics(run)[-1]["generation"] == before + 1

@@ -54,10 +54,9 @@ def render(
         from coevo.viz import grid as tiles
 
         specs, layout = _terrains(tiles, terrain, suite, grid)
-        if layout is None:
-            width, height = width or 640, height or 480
-        else:
-            width, height = width or layout[0] * tiles.TILE[0], height or layout[1] * tiles.TILE[1]
+        default = (640, 480) if layout is None else (layout[0] * tiles.TILE[0], layout[1] * tiles.TILE[1])
+        width, height = (default[0] if width is None else width), (default[1] if height is None else height)
+        if layout is not None:
             tiles.tile_size(*layout, width, height)
         video.check_video_path(out, width, height)
         writable_dir(out.parent, f"--out {out}")

@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from coevo.archive import ARCHIVE_JSON, ARCHIVE_NPZ
+from coevo.archive import ARCHIVE_JSON, ARCHIVE_NPZ, atomic_write_bytes
 from coevo.rundir import CONFIG_FILE, METRICS_FILE, MLFLOW_RUN_ID_FILE as RUN_ID_FILE, MLFLOW_STORE_DIR as STORE_DIR
 from coevo.rundir import PROVENANCE_FILE
 from coevo.tracking.base import Tracker, TrackerUnavailable, scalars
@@ -70,6 +70,8 @@ class MLflowTracker(Tracker):
         uri = store_uri(self.run_dir / STORE_DIR if uri is None else uri)
         self.client = MlflowClient(tracking_uri=uri)
         id_file = self.run_dir / RUN_ID_FILE
+        if id_file.is_symlink():
+            raise ValueError(f"{id_file}: a symbolic link; coevo writes this file itself (remove the link)")
         if first_generation and id_file.is_file():  # a resume: the same MLflow run
             self.run_id = id_file.read_text().strip()
             self.client.update_run(self.run_id, status="RUNNING")
@@ -77,7 +79,7 @@ class MLflowTracker(Tracker):
             exp_id = experiment_id(self.client, experiment or EXPERIMENT)
             run = self.client.create_run(exp_id, run_name=self.run_dir.name, tags={"coevo.run_dir": str(self.run_dir)})
             self.run_id = run.info.run_id
-            id_file.write_text(self.run_id + "\n")
+            atomic_write_bytes(id_file, (self.run_id + "\n").encode())
             params = [Param(k, str(v)[:6000]) for k, v in sorted(flat_keys(config).items())]  # MLflow's longest value
             for i in range(0, len(params), 100):  # MLflow takes at most 100 params a batch
                 self.client.log_batch(self.run_id, params=params[i:i + 100])
