@@ -140,6 +140,25 @@ def test_a_full_disk_is_one_line(tmp_path: Path):
     refused(p, "File too large")
 
 
+@pytest.mark.parametrize("suffix, needle", [(".gif", "File too large"), (".mp4", "is the disk full?")])
+def test_a_full_disk_during_a_render_is_one_line_and_leaves_no_file(done: Path, tmp_path: Path, suffix, needle):
+    """GIF: encoded in memory, so the failed write is one error (imageio's writer used to
+    raise again from its destructor). MP4: ffmpeg's exit status is not checked by imageio,
+    so the frames written are counted; a cut video is never renamed into place."""
+    import subprocess
+
+    from clihelpers import entry_point
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (8_000, 8_000))
+
+    out = tmp_path / f"x{suffix}"
+    p = subprocess.run([*entry_point(), "render", "--archive", str(done), "--seconds", "2", "--out", str(out), "-q"],
+                       capture_output=True, text=True, preexec_fn=limit, timeout=300)
+    refused(p, needle)
+    assert list(tmp_path.iterdir()) == []
+
+
 @pytest.mark.parametrize("args, needle", [
     (["render", "--seed", "-1", "--out", "x.gif"], "--seed"),
     (["render", "--width", "100000", "--out", "x.gif"], "--width"),

@@ -125,8 +125,10 @@ def write_video(frames: Iterable[np.ndarray], path: str | Path, fps: float) -> i
 
             stack = [np.asarray(f) for f in frames]
             n = len(stack)
-            if n:
-                iio.imwrite(tmp, np.stack(stack), extension=".gif", duration=1000.0 / fps, loop=0)
+            if n:  # encoded in memory, then written: a failed write (a full disk) is one OSError
+                data = iio.imwrite("<bytes>", np.stack(stack), extension=".gif", duration=1000.0 / fps, loop=0)
+                with open(tmp, "wb") as fh:
+                    fh.write(data)
         else:
             writer = imageio.get_writer(
                 tmp, format="FFMPEG", fps=fps, codec="libx264", pixelformat="yuv420p",
@@ -138,6 +140,8 @@ def write_video(frames: Iterable[np.ndarray], path: str | Path, fps: float) -> i
                     n += 1
             finally:
                 writer.close()
+            if n:
+                _check_complete(tmp, path, n)
         if n == 0:
             raise ArgumentError("out", f"{path}: the episode has no frame to write")
         os.replace(tmp, path)
@@ -145,6 +149,19 @@ def write_video(frames: Iterable[np.ndarray], path: str | Path, fps: float) -> i
         if tmp.exists():
             tmp.unlink()
     return n
+
+
+def _check_complete(tmp: Path, path: Path, n: int) -> None:
+    """imageio does not look at ffmpeg's exit status: a video cut short (a full disk, a
+    file-size limit) would be renamed into place as if whole. Its frames are counted."""
+    import imageio_ffmpeg
+
+    try:
+        frames, _ = imageio_ffmpeg.count_frames_and_secs(str(tmp))
+    except RuntimeError:  # ffmpeg cannot read it at all
+        frames = 0
+    if frames != n:
+        raise OSError(f"{path}: ffmpeg wrote {frames} of {n} frames (is the disk full?)")
 
 
 @dataclass(frozen=True)
