@@ -19,7 +19,7 @@ def render(
     terrain: Optional[list[str]] = typer.Option(None, "--terrain", "-t", help="A terrain spec, e.g. rough:block_size=2,floor_height=0.4 (default flat). Repeat for a grid, one tile each."),
     suite: Optional[str] = typer.Option(None, "--suite", help="A grid of a suite's terrains (train, test, ...), evenly spread over it when the grid holds fewer."),
     grid: Optional[str] = typer.Option(None, "--grid", help="COLSxROWS tiles side by side, e.g. 3x3 (default: 3x3 with --suite, else what fits the --terrain's)."),
-    out: Path = typer.Option(..., "--out", "-o", help="The video file: .mp4 (H.264) or .gif (short clips)."),
+    out: Path = typer.Option(Path("render.mp4"), "--out", "-o", help="The video file: .mp4 (H.264) or .gif (5-10 times larger: short clips)."),
     steps: Optional[int] = typer.Option(None, "--steps", help="Episode length, control steps (default: the run's validation episode length; the study's yardstick is 1000)."),
     seconds: Optional[float] = typer.Option(None, "--seconds", help="Video length, s (default: the whole episode, the longest one in a grid)."),
     width: Optional[int] = typer.Option(None, "--width", help="Frame width, pixels (default 640; a grid: 320 per tile)."),

@@ -48,6 +48,12 @@ def test_mp4_has_one_frame_per_control_step(tiny_run, tmp_path):
     assert not list(tmp_path.glob(".*partial*"))  # no half file left
 
 
+def test_without_out_it_writes_render_mp4_in_the_working_directory(tiny_run, tmp_path):
+    coevo("render", "-a", str(tiny_run), "--seconds", "1", "--width", "96", "--height", "64", "--fast", "-q", cwd=tmp_path)
+    assert [p.name for p in tmp_path.iterdir()] == ["render.mp4"]
+    assert np.stack(list(iio.imiter(tmp_path / "render.mp4"))).shape[1:3] == (64, 96)
+
+
 def test_gif_plays_the_whole_episode_by_default(tiny_run, tmp_path):
     out = tmp_path / "ant.gif"
     coevo("render", "-a", str(tiny_run), "-t", "flat", "-o", str(out), "--width", "96", "--height", "64", "--fast", "-q")
