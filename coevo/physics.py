@@ -9,8 +9,8 @@ need to give the same results bit for bit:
   Gymnasium's installed ``ant.xml`` through ``mujoco.MjSpec``), with its spawn
   height and healthy z range;
 - ``spawn_state``: the reset state, in Ant-v5's exact draw order;
-- ``observation``, ``reward_terms``, ``is_healthy`` and the termination checks:
-  pure functions over arrays with a leading batch dimension ``n``.
+- ``observation``, ``is_healthy``: pure functions over arrays with a leading
+  batch dimension ``n``; the reward and the terminations are ``coevo.reward``'s.
 
 Stepping is not here: one control step is ``frame_skip`` calls of ``mj_step``
 followed by ``mj_rnePostConstraint`` (as Gymnasium does; ``cfrc_ext``, hence the
@@ -49,28 +49,23 @@ its range that lowers them most; 0.61 m for Gymnasium's body, ``S0``), so a body
 that can hold its torso higher gets a range widened by exactly that much, and
 Gymnasium's body keeps Ant-v5's range.
 
-**Terminations**, in priority order (``TERMINATION_REASONS``): ``non_finite``
-(NaN/inf in qpos, qvel or the reward, a MuJoCo instability warning, or a MuJoCo
-error), ``edge`` (height field only: the torso centre left the field,
-``|x| > size_x`` or ``|y| > size_y``), ``unhealthy`` (only with
-``terminate_when_unhealthy``), ``flipped`` (the z component of the torso's up axis
-below ``flip_threshold``), ``stalled`` (``|x_t - x_(t-W)| < stall_distance``
-after ``t >= W = stall_window`` control steps, ``x`` the torso's ``qpos[0]``,
-``x_0`` its spawn value).
+**Reward and terminations**: ``coevo.reward``, written once for the environment
+and the batched kernel (``TERMINATION_REASONS``, ``TIME_LIMIT`` and
+``REWARD_TERMS`` are re-exported here).
 """
 
 from __future__ import annotations
 
-from typing import Mapping
-
 import mujoco
 import numpy as np
 
+from coevo import reward
 from coevo.ant_model import (  # noqa: F401  (the build half of physics, re-exported)
     HFIELD_BASE, TERRAIN_HFIELD, AntModel, BodyGeometry, ant_xml_path,
     body_geometry, build, healthy_z_range, max_tilt, resolve_terrain, spawn_height,
 )
 from coevo.ant_settings import ANT_V5_HEALTHY_Z_RANGE, AntSettings  # noqa: F401  (re-exported)
+from coevo.reward import REWARD_TERMS, TERMINATION_REASONS, TIME_LIMIT  # noqa: F401  (re-exported)
 from coevo.terrains.base import TerrainData
 
 
@@ -83,12 +78,6 @@ def _drop_mujoco_warning(message: str) -> None:
 
 
 mujoco.set_mju_user_warning(_drop_mujoco_warning)  # every process that simulates imports this module
-
-TERMINATION_REASONS = ("non_finite", "edge", "unhealthy", "flipped", "stalled")
-"""Termination reasons, highest priority first (one step can trigger several)."""
-
-TIME_LIMIT = "time_limit"
-"""The reason reported when an episode is truncated by its step limit."""
 
 INSTABILITY_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQPOS,
@@ -111,14 +100,8 @@ def spawn_state(
 
 
 # ---------------------------------------------------------------- per-step functions
-# Shapes: n simulations; qpos (n, nq), qvel (n, nv), cfrc_ext (n, nbody, 6),
-# action (n, nu), xy (n, 2). Each mirrors Ant-v5's arithmetic operation for
-# operation, so results match it bit for bit.
-
-
-def contact_forces(cfrc_ext: np.ndarray, settings: AntSettings) -> np.ndarray:
-    lo, hi = settings.contact_force_range
-    return np.clip(cfrc_ext, lo, hi)
+# Shapes: n simulations; qpos (n, nq), qvel (n, nv), cfrc_ext (n, nbody, 6).
+# The reward and the terminations are ``coevo.reward``'s (both paths call them).
 
 
 def observation(
@@ -129,7 +112,7 @@ def observation(
     position = qpos[:, 2:] if settings.exclude_current_positions_from_observation else qpos
     parts = [position, qvel]
     if settings.include_cfrc_ext_in_observation:
-        f = contact_forces(cfrc_ext, settings)[:, 1:]
+        f = reward.clipped_forces(cfrc_ext, settings.contact_force_range)[:, 1:]
         parts.append(f.reshape(f.shape[0], -1))
     return np.concatenate(parts, axis=1)
 
@@ -145,104 +128,14 @@ def is_healthy(
     """(n,) bool: finite state and torso height above the local ground within z_range."""
     lo, hi = z_range
     z = qpos[:, 2] - ground_z
-    finite = np.isfinite(qpos).all(axis=1) & np.isfinite(qvel).all(axis=1)
-    return finite & (lo <= z) & (z <= hi)
+    return state_finite(qpos, qvel) & (lo <= z) & (z <= hi)
 
 
-def reward_terms(
-    xy_before: np.ndarray,
-    xy_after: np.ndarray,
-    action: np.ndarray,
-    cfrc_ext: np.ndarray,
-    healthy: np.ndarray,
-    *,
-    dt: float,
-    settings: AntSettings,
-) -> dict[str, np.ndarray]:
-    """Ant-v5's reward and its terms, each (n,).
-
-    Keys: ``reward``, ``x_velocity``, ``y_velocity``, ``reward_forward``,
-    ``reward_ctrl`` (≤ 0), ``reward_contact`` (≤ 0), ``reward_survive``.
-    ``action`` keeps its dtype, as in Ant-v5 (float32 actions give a float32 ctrl cost).
-    """
-    xy_velocity = (xy_after - xy_before) / dt
-    forward = xy_velocity[:, 0] * settings.forward_reward_weight
-    survive = healthy * settings.healthy_reward
-    rewards = forward + survive
-    ctrl_cost = settings.ctrl_cost_weight * np.sum(np.square(action), axis=1)
-    f = contact_forces(cfrc_ext, settings)
-    contact_cost = settings.contact_cost_weight * np.sum(
-        np.square(f).reshape(f.shape[0], -1), axis=1
-    )
-    costs = ctrl_cost + contact_cost
-    return {
-        "reward": rewards - costs,
-        "x_velocity": xy_velocity[:, 0],
-        "y_velocity": xy_velocity[:, 1],
-        "reward_forward": forward,
-        "reward_ctrl": -ctrl_cost,
-        "reward_contact": -contact_cost,
-        "reward_survive": survive,
-    }
-
-
-REWARD_TERMS = ("reward_forward", "reward_ctrl", "reward_contact", "reward_survive")
-"""The reward terms reported in ``info``; they sum to the reward."""
-
-
-def up_z(qpos: np.ndarray) -> np.ndarray:
-    """(n,) z component of the torso's up axis, from the free joint's quaternion
-    ``(w, x, y, z) = qpos[:, 3:7]``: ``1 - 2 (x² + y²) / (w² + x² + y² + z²)``
-    (the sums left to right)."""
-    sq = np.square(qpos[:, 3:7])
-    return 1.0 - 2.0 * (sq[:, 1] + sq[:, 2]) / np.add.reduce(sq, axis=1)
-
-
-def non_finite(
-    qpos: np.ndarray, qvel: np.ndarray, reward: np.ndarray, unstable: np.ndarray
-) -> np.ndarray:
-    """(n,) bool: a blow-up (non-finite state or reward, or an instability warning)."""
-    return ~(np.isfinite(qpos).all(axis=1) & np.isfinite(qvel).all(axis=1) & np.isfinite(reward)) | unstable
+def state_finite(qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+    """(n,) bool: every qpos and qvel entry finite."""
+    return np.isfinite(qpos).all(axis=1) & np.isfinite(qvel).all(axis=1)
 
 
 def instability(warning_counts: np.ndarray) -> np.ndarray:
     """(n,) bool from the counts ``(n, len(INSTABILITY_WARNINGS))`` since reset."""
     return (np.asarray(warning_counts) > 0).any(axis=1)
-
-
-def off_edge(qpos: np.ndarray, half_size: tuple[float, float] | None) -> np.ndarray:
-    """(n,) bool: the torso centre is outside the height field (never on a plane)."""
-    if half_size is None:
-        return np.zeros(qpos.shape[0], dtype=bool)
-    return (np.abs(qpos[:, 0]) > half_size[0]) | (np.abs(qpos[:, 1]) > half_size[1])
-
-
-def flipped(qpos: np.ndarray, settings: AntSettings) -> np.ndarray:
-    """(n,) bool: torso up axis z below ``flip_threshold`` (never when it is None)."""
-    if settings.flip_threshold is None:
-        return np.zeros(qpos.shape[0], dtype=bool)
-    return up_z(qpos) < settings.flip_threshold
-
-
-def stalled(
-    x_now: np.ndarray, x_then: np.ndarray, steps: np.ndarray, settings: AntSettings
-) -> np.ndarray:
-    """(n,) bool: after ``steps >= stall_window`` control steps, the torso's x moved
-    less than ``stall_distance`` since ``x_then`` (its x ``stall_window`` steps ago)."""
-    if settings.stall_window is None:
-        return np.zeros(np.shape(x_now), dtype=bool)
-    return (np.asarray(steps) >= settings.stall_window) & (
-        np.abs(x_now - x_then) < settings.stall_distance
-    )
-
-
-def termination_reason(flags: Mapping[str, np.ndarray]) -> np.ndarray:
-    """(n,) str: the highest-priority reason whose flag is set, ``""`` where none.
-
-    ``flags`` maps some of ``TERMINATION_REASONS`` to (n,) bool arrays."""
-    n = len(next(iter(flags.values())))
-    out = np.full(n, "", dtype=object)
-    for reason in reversed(TERMINATION_REASONS):
-        if reason in flags:
-            out[np.asarray(flags[reason], dtype=bool)] = reason
-    return out

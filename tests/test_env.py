@@ -11,7 +11,7 @@ import pytest
 
 import coevo  # noqa: F401  (registers the environment)
 from coevo import morphology as M
-from coevo import ant_model, physics
+from coevo import ant_model, physics, reward
 from coevo.envs.terrain_ant import TerrainAntEnv, episode_reason
 from coevo.terrains.base import TerrainData
 
@@ -306,7 +306,7 @@ def test_upside_down_ant_flips():
     env.reset(seed=0)
     assert not env.step(np.zeros(8))[2]  # upright: not flipped
     _set_upside_down(env)
-    assert physics.up_z(env.unwrapped.data.qpos[None])[0] == pytest.approx(-1.0)
+    assert reward.up_z(*env.unwrapped.data.qpos[3:7]) == pytest.approx(-1.0)
     _, _, terminated, _, info = env.step(np.zeros(8))
     assert terminated and info["termination_reason"] == "flipped"
     # control: the flip test is off by default
@@ -352,10 +352,10 @@ def test_info_carries_reward_terms_that_sum_to_the_reward():
     env.reset(seed=2)
     rng = np.random.default_rng(0)
     for _ in range(30):
-        _, reward, terminated, _, info = env.step(rng.uniform(-1, 1, 8))
+        _, r, terminated, _, info = env.step(rng.uniform(-1, 1, 8))
         assert not terminated and "termination_reason" not in info
-        total = sum(info[k] for k in physics.REWARD_TERMS)
-        assert reward == pytest.approx(total, abs=1e-12)
+        total = sum(info[k] for k in reward.REWARD_TERMS)
+        assert r == pytest.approx(total, abs=1e-12)
         assert info["reward_ctrl"] < 0
 
 
@@ -382,15 +382,20 @@ def test_batched_functions_match_one_at_a_time():
     qpos, qvel = rng.normal(size=(n, 15)), rng.normal(size=(n, 14))
     cfrc = rng.normal(size=(n, 14, 6))
     act = rng.uniform(-1, 1, (n, 8)).astype(np.float32)
-    xy0, xy1 = rng.normal(size=(n, 2)), rng.normal(size=(n, 2))
     healthy = physics.is_healthy(qpos, qvel, np.zeros(n), (0.2, 1.0))
     obs = physics.observation(qpos, qvel, cfrc, s)
-    terms = physics.reward_terms(xy0, xy1, act, cfrc, healthy, dt=0.05, settings=s)
+    ctrl = reward.ctrl_cost(act, s.ctrl_cost_weight)
+    contact = reward.contact_cost(cfrc, s.contact_force_range, s.contact_cost_weight)
+    survive = reward.survive_reward(healthy, s.healthy_reward)
+    assert ctrl.dtype == np.float32 and contact.dtype == np.float64  # the action's dtype, as in Ant-v5
     for i in range(n):
-        one = physics.reward_terms(xy0[i:i + 1], xy1[i:i + 1], act[i:i + 1], cfrc[i:i + 1], healthy[i:i + 1],
-                                   dt=0.05, settings=s)
-        for k in terms:
-            assert terms[k][i] == one[k][0], k
-        assert np.array_equal(obs[i], physics.observation(qpos[i:i + 1], qvel[i:i + 1], cfrc[i:i + 1], s)[0])
-    flags = {"stalled": np.array([1, 0, 1, 0, 0, 1], bool), "non_finite": np.array([1, 1, 0, 0, 0, 0], bool)}
-    assert list(physics.termination_reason(flags)) == ["non_finite", "non_finite", "stalled", "", "", "stalled"]
+        one = slice(i, i + 1)
+        assert ctrl[i] == reward.ctrl_cost(act[one], s.ctrl_cost_weight)[0]
+        assert contact[i] == reward.contact_cost(cfrc[one], s.contact_force_range, s.contact_cost_weight)[0]
+        assert survive[i] == reward.survive_reward(healthy[one], s.healthy_reward)[0]
+        assert np.array_equal(obs[i], physics.observation(qpos[one], qvel[one], cfrc[one], s)[0])
+    # the priority of the end checks: the first that holds
+    assert reward.REASONS[reward.end_code(True, True, True, True, True)] == "non_finite"
+    assert reward.REASONS[reward.end_code(False, False, False, True, True)] == "flipped"
+    assert reward.REASONS[reward.end_code(False, False, False, False, True)] == "stalled"
+    assert reward.end_code(False, False, False, False, False) == reward.RUNNING

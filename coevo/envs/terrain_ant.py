@@ -21,6 +21,9 @@ Keywords beyond Ant-v5's (all settings live in ``coevo.physics.AntSettings``):
   terminations (off by default; the study used 300, 0.01 and -0.75);
 - ``spawn_margin``: clearance of the spawn, metres.
 
+The reward and the terminations are ``coevo.reward``'s functions, the ones the
+batched evaluator compiles.
+
 ``info`` carries Ant-v5's keys (``x_position``, ``y_position``,
 ``distance_from_origin``, ``x_velocity``, ``y_velocity`` and the reward terms
 ``reward_forward``, ``reward_ctrl``, ``reward_contact``, ``reward_survive``) and,
@@ -48,7 +51,7 @@ import numpy as np
 from gymnasium import utils
 from gymnasium.envs.mujoco.ant_v5 import DEFAULT_CAMERA_CONFIG, AntEnv
 
-from coevo import physics
+from coevo import physics, reward
 
 
 _ANT_ENV_SETTINGS = tuple(
@@ -146,39 +149,43 @@ class TerrainAntEnv(AntEnv):
 
         qpos, qvel = self.data.qpos[None], self.data.qvel[None]
         healthy = self._healthy()
-        terms = physics.reward_terms(
-            xy_before[None], xy_after[None], action[None], self.data.cfrc_ext[None], healthy,
-            dt=self.dt, settings=s,
+        x_velocity = reward.velocity(xy_before[0], xy_after[0], self.dt)
+        y_velocity = reward.velocity(xy_before[1], xy_after[1], self.dt)
+        forward = reward.forward_reward(x_velocity, s.forward_reward_weight)
+        survive = reward.survive_reward(healthy, s.healthy_reward)[0]
+        ctrl = reward.ctrl_cost(action[None], s.ctrl_cost_weight)[0]
+        contact = reward.contact_cost(self.data.cfrc_ext[None], s.contact_force_range, s.contact_cost_weight)[0]
+        r = reward.total_reward(forward, survive, ctrl, contact)
+        x = float(qpos[0, 0])
+        self._x_history.append(x)
+        unstable = bool(physics.instability(self._warning_counts())[0]) or error
+        half_x, half_y = self.ant.half_size or (np.inf, np.inf)
+        code = reward.end_code(
+            reward.blown(bool(physics.state_finite(qpos, qvel)[0]), r, unstable),
+            reward.off_edge(qpos[0, 0], qpos[0, 1], half_x, half_y),
+            s.terminate_when_unhealthy and not healthy[0],
+            s.flip_threshold is not None and reward.flipped(reward.up_z(*qpos[0, 3:7]), s.flip_threshold),
+            s.stall_window is not None
+            and reward.stalled(x, self._x_history[0], self._steps, s.stall_window, s.stall_distance),
         )
-        reward = terms["reward"][0]
-        self._x_history.append(float(qpos[0, 0]))
-        flags = {
-            "non_finite": physics.non_finite(
-                qpos, qvel, terms["reward"], physics.instability(self._warning_counts()) | error
-            ),
-            "edge": physics.off_edge(qpos, self.ant.half_size),
-            "unhealthy": ~healthy & s.terminate_when_unhealthy,
-            "flipped": physics.flipped(qpos, s),
-            "stalled": physics.stalled(
-                qpos[:, 0], np.array([self._x_history[0]]), np.array([self._steps]), s
-            ),
-        }
-        reason = physics.termination_reason(flags)[0]
+        reason = reward.REASONS[code]
         terminated = bool(reason)
+        terms = {"reward_forward": forward, "reward_ctrl": -ctrl, "reward_contact": -contact,
+                 "reward_survive": survive}
 
         info = {
             "x_position": self.data.qpos[0],
             "y_position": self.data.qpos[1],
             "distance_from_origin": np.linalg.norm(self.data.qpos[0:2], ord=2),
-            "x_velocity": terms["x_velocity"][0],
-            "y_velocity": terms["y_velocity"][0],
-            **{k: terms[k][0] for k in physics.REWARD_TERMS},
+            "x_velocity": x_velocity,
+            "y_velocity": y_velocity,
+            **{k: terms[k] for k in reward.REWARD_TERMS},
         }
-        if reason == "non_finite":
+        if code == reward.NON_FINITE:
             last = self._last_obs
             observation = np.zeros(self.observation_space.shape) if last is None else last.copy()
-            reward = 0.0
-            info.update({k: 0.0 for k in physics.REWARD_TERMS})
+            r = 0.0
+            info.update({k: 0.0 for k in reward.REWARD_TERMS})
         else:
             observation = self._get_obs()
             self._last_obs = observation
@@ -187,7 +194,7 @@ class TerrainAntEnv(AntEnv):
 
         if self.render_mode == "human":
             self.render()
-        return observation, reward, terminated, False, info
+        return observation, r, terminated, False, info
 
     def reset_model(self) -> np.ndarray:
         qpos, qvel = physics.spawn_state(

@@ -15,7 +15,7 @@ import numpy as np
 from gymnasium.utils import seeding
 from mujoco import batch as mjbatch
 
-from coevo import controller, physics
+from coevo import controller, physics, reward
 from coevo.evaluation import kernel
 from coevo.evaluation.contract import EpisodeResult
 
@@ -27,7 +27,7 @@ MOVED = "moved"
 """``map``'s entry for a job whose episode was given to another evaluator."""
 
 
-_TERM_KEYS = physics.REWARD_TERMS
+_TERM_KEYS = reward.REWARD_TERMS
 assert _TERM_KEYS == ("reward_forward", "reward_ctrl", "reward_contact", "reward_survive")  # Episodes.terms rows
 
 
@@ -61,9 +61,9 @@ class Episodes:
     Per-step work runs serially between batched steps, so it is kept short: the
     forward pass is one numpy pass over all n rows (ended ones too: no gathers),
     and the bookkeeping is one compiled loop over the rows (``kernel.advance``) on
-    views of the batch's state and outputs; the reward is ``physics.reward_terms``'s
-    arithmetic, operation for operation, with its constant terms (a contact cost
-    of weight 0, a survive term that is not computed) precomputed."""
+    views of the batch's state and outputs; the reward is ``coevo.reward``'s
+    functions, the environment's, with its constant terms (a contact cost of
+    weight 0, a survive term that is not computed) precomputed."""
 
     def __init__(self, b: mjbatch.Batch, ants: Sequence[Any], weights: np.ndarray, settings: Any,
                  max_steps: int) -> None:
@@ -90,7 +90,7 @@ class Episodes:
         # the survive term is healthy * healthy_reward: with a 0 weight and no unhealthy
         # termination, healthy changes nothing and is not computed (all False, as before)
         self.need_healthy = bool(s.terminate_when_unhealthy or s.healthy_reward != 0)
-        self.survive0 = np.zeros(n, dtype=bool) * s.healthy_reward
+        self.survive0 = reward.survive_reward(np.zeros(n, dtype=bool), s.healthy_reward)
         index: dict[int, int] = {}  # id(TerrainData) -> its index in self.terrains
         self.terrains: list[Any] = []
         self.terrain_of = np.empty(n, dtype=np.int64)
@@ -194,10 +194,8 @@ class Episodes:
         return out
 
     def _contact_cost(self) -> np.ndarray:
-        """``reward_terms``'s contact cost of ``self.cfrc``."""
-        s = self.settings
-        f = physics.contact_forces(self.cfrc, s)
-        return s.contact_cost_weight * np.sum(np.square(f).reshape(f.shape[0], -1), axis=1)
+        """The contact cost of ``self.cfrc``."""
+        return reward.contact_cost(self.cfrc, self.settings.contact_force_range, self.settings.contact_cost_weight)
 
     def act(self, ids: np.ndarray) -> None:
         """One batched forward pass; the controls (and ctrl cost) of the running rows
@@ -211,8 +209,7 @@ class Episodes:
         self.obs_sq[ids] += np.square(seen)
         a = controller.forward_unpacked(self.brain, self.obs)
         self.ctrl[:] = a
-        # reward_terms's ctrl cost
-        self.ctrl_cost = self.settings.ctrl_cost_weight * np.sum(np.square(a), axis=1)
+        self.ctrl_cost = reward.ctrl_cost(a, self.settings.ctrl_cost_weight)
 
     def advance(self, ids: np.ndarray, error: np.ndarray) -> None:
         """After ``Batch.step`` of ``ids``, which must be every running simulation
@@ -231,7 +228,7 @@ class Episodes:
             contact = self.contact0
         if self.need_healthy:
             healthy = self._healthy()
-            survive = healthy * s.healthy_reward
+            survive = reward.survive_reward(healthy, s.healthy_reward)
         else:
             healthy, survive = self.no_healthy, self.survive0
         if error.any():

@@ -9,13 +9,13 @@ on a fast core, so it set the pace whenever few episodes were still running
 compiled loop over the rows (~4 µs a call for 23, ~6 µs through the grouped
 entry point).
 
-It is ``coevo.physics``'s arithmetic, operation for operation and in the same
-order (no fast-math: IEEE results, no fused multiply-adds; numpy's error model: a
-division by zero gives inf or nan, as in numpy, not an exception), so the results are
-the same bits as the Gymnasium environment's; the tests against ``rollout``
-(tests/evaluation/test_batch.py) and against ``physics``'s functions
-(tests/evaluation/test_kernel.py)
-would fail if the two drifted apart.
+The reward and the end checks are ``coevo.reward``'s functions, the ones the
+Gymnasium environment calls, compiled here (no fast-math: IEEE results, no fused
+multiply-adds; numpy's error model: a division by zero gives inf or nan, as in
+numpy, not an exception), so the results are the same bits as the environment's;
+the tests against ``rollout`` (tests/evaluation/test_batch.py,
+tests/evaluation/test_settings_parity.py) and against the functions run in Python
+(tests/evaluation/test_kernel.py) would fail if the two drifted apart.
 """
 
 from __future__ import annotations
@@ -25,15 +25,11 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from coevo import physics
+from coevo import reward
 
-RUNNING = 0
-"""``code`` of a simulation still running (or not yet ended)."""
-REASONS = ("",) + physics.TERMINATION_REASONS + (physics.TIME_LIMIT,)
-"""``code`` -> the episode's end reason: 1.. in ``TERMINATION_REASONS``'s priority order, then the time limit."""
-NON_FINITE, EDGE, UNHEALTHY, FLIPPED, STALLED, TIME_LIMIT = range(1, 7)
-assert REASONS[NON_FINITE] == "non_finite" and REASONS[EDGE] == "edge" and REASONS[UNHEALTHY] == "unhealthy"
-assert REASONS[FLIPPED] == "flipped" and REASONS[STALLED] == "stalled" and REASONS[TIME_LIMIT] == physics.TIME_LIMIT
+REASONS = reward.REASONS
+"""``code`` -> the episode's end reason (``coevo.reward.REASONS``; 0: still running)."""
+RUNNING, TIME_LIMIT = reward.RUNNING, reward.TIME_LIMIT_CODE
 
 
 def _compiled(func):
@@ -47,11 +43,16 @@ def _compiled(func):
         return numba.njit(**options)(func)
 
 
-@_compiled
-def up_z(w: float, x: float, y: float, z: float) -> float:
-    """``physics.up_z`` of one quaternion: ``1 - 2 (x² + y²) / (w² + x² + y² + z²)``, sums left to right."""
-    w2, x2, y2, z2 = w * w, x * x, y * y, z * z
-    return 1.0 - 2.0 * (x2 + y2) / (((w2 + x2) + y2) + z2)
+# coevo.reward's functions of one simulation, compiled for _advance
+velocity = _compiled(reward.velocity)
+forward_reward = _compiled(reward.forward_reward)
+total_reward = _compiled(reward.total_reward)
+blown = _compiled(reward.blown)
+off_edge = _compiled(reward.off_edge)
+up_z = _compiled(reward.up_z)
+flipped = _compiled(reward.flipped)
+stalled = _compiled(reward.stalled)
+end_code = _compiled(reward.end_code)
 
 
 class Rows(NamedTuple):
@@ -63,7 +64,7 @@ class Rows(NamedTuple):
     x_before: np.ndarray  # (n,) the main body's x before the step
     x_hist: np.ndarray  # (n, window + 1) the stall window's ring buffer
     total: np.ndarray  # (n,) return so far
-    terms: np.ndarray  # (4, n) reward terms so far, rows ``physics.REWARD_TERMS``
+    terms: np.ndarray  # (4, n) reward terms so far, rows ``reward.REWARD_TERMS``
     final_x: np.ndarray  # (n,) the last finite torso x
     obs: np.ndarray  # (n, 27) the next observation
 
@@ -84,7 +85,7 @@ class Step(NamedTuple):
 class Limits(NamedTuple):
     """Per-simulation constants of the batch."""
 
-    warn_ids: np.ndarray  # the instability warnings (``physics.INSTABILITY_WARNINGS``)
+    warn_ids: np.ndarray  # the instability warnings (``coevo.physics.INSTABILITY_WARNINGS``)
     half_x: np.ndarray  # (n,) the field's half size (inf on a plane)
     half_y: np.ndarray  # (n,)
 
@@ -114,7 +115,7 @@ def advance(rows: Rows, step: Step, limits: Limits, rules: Rules) -> int:
     forward_weight``; a blow-up (a non-finite state or reward, an instability
     warning, i.e. a count ``warnings[i, w] > 0`` for a ``w`` in ``warn_ids``, or
     ``error[i]``) adds nothing and keeps the last finite x; else the reward and its terms are summed into ``total``/``terms``
-    (rows ``physics.REWARD_TERMS``; the contact row only if ``exact_contacts``,
+    (rows ``reward.REWARD_TERMS``; the contact row only if ``exact_contacts``,
     the survive row only if ``survive_term``) and ``obs`` is the new state but x, y.
     The end checks (each only where enabled: ``edges``, ``unhealthy`` from
     ``~healthy``, ``flips`` below ``flip_threshold``, a stall after ``window``
@@ -147,32 +148,32 @@ def _advance(
         steps[i] += 1
         k = steps[i]
         xa = x_after[i]
-        forward = (xa - x_before[i]) / dt * forward_weight
-        reward = (forward + survive[i]) - (ctrl_cost[i] + contact[i])
-        blown = error[i] or not np.isfinite(reward)
+        forward = forward_reward(velocity(x_before[i], xa, dt), forward_weight)
+        r = total_reward(forward, survive[i], ctrl_cost[i], contact[i])
+        finite = True
         for j in range(qv.shape[1]):
             if not np.isfinite(qv[i, j]):
-                blown = True
+                finite = False
+        unstable = error[i]
         for w in warn_ids:
             if warnings[i, w] != 0:
-                blown = True
-        c = RUNNING
+                unstable = True
         x = qv[i, 0]
-        if blown:
-            c = NON_FINITE
-        elif edges and (abs(x) > half_x[i] or abs(qv[i, 1]) > half_y[i]):
-            c = EDGE
-        elif unhealthy and not healthy[i]:
-            c = UNHEALTHY
-        elif flips and up_z(qv[i, 3], qv[i, 4], qv[i, 5], qv[i, 6]) < flip_threshold:
-            c = FLIPPED
+        stall = False
         if window >= 0:
             x_hist[i, k % w1] = x
-            if c == RUNNING and k >= window and abs(x - x_hist[i, (k + 1) % w1]) < stall_distance:
-                c = STALLED
+            stall = stalled(x, x_hist[i, (k + 1) % w1], k, window, stall_distance)
+        is_blown = blown(finite, r, unstable)
+        c = end_code(
+            is_blown,
+            edges and off_edge(x, qv[i, 1], half_x[i], half_y[i]),
+            unhealthy and not healthy[i],
+            flips and flipped(up_z(qv[i, 3], qv[i, 4], qv[i, 5], qv[i, 6]), flip_threshold),
+            stall,
+        )
         x_before[i] = xa
-        if not blown:
-            total[i] += reward
+        if not is_blown:
+            total[i] += r
             terms[0, i] += forward
             terms[1, i] -= ctrl_cost[i]
             if exact_contacts:

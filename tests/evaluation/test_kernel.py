@@ -1,4 +1,4 @@
-"""The compiled per-step bookkeeping agrees with ``coevo.physics`` bit for bit.
+"""The compiled per-step bookkeeping agrees with ``coevo.reward`` run in Python, bit for bit.
 
 tests/evaluation/test_batch.py checks whole episodes against the Gymnasium
 environment; this checks the kernel's pieces on inputs episodes rarely reach
@@ -13,58 +13,64 @@ import sys
 import numpy as np
 from clihelpers import coevo
 
-from coevo import physics
+from coevo import physics, reward
 from coevo.evaluation import backends, kernel
 
 
-def test_up_z_is_physics_up_z_bit_for_bit():
+def test_up_z_compiled_is_up_z_in_python_bit_for_bit():
     rng = np.random.default_rng(3)
-    q = np.zeros((20000, 7))
-    q[:, 3:7] = rng.normal(0, 1, (20000, 4)) * rng.choice([1e-3, 1.0, 1e3], (20000, 1))
-    q[:10, 3:7] = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 0, 1], [-0.0, 0, 0, 0], [np.nan, 0, 0, 1],
-                   [np.inf, 0, 0, 0], [1e-200, 1e-200, 0, 0], [1e200, 0, 0, 0], [0.5] * 4, [-1, 2, -3, 4]]
-    want = physics.up_z(q)
-    got = np.array([kernel.up_z(*row[3:7]) for row in q])
+    q = rng.normal(0, 1, (20000, 4)) * rng.choice([1e-3, 1.0, 1e3], (20000, 1))
+    q[:10] = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 0, 1], [-0.0, 0, 0, 0], [np.nan, 0, 0, 1],
+              [np.inf, 0, 0, 0], [1e-200, 1e-200, 0, 0], [1e200, 0, 0, 0], [0.5] * 4, [-1, 2, -3, 4]]
+    with np.errstate(all="ignore"):
+        want = np.array([reward.up_z(*row) for row in q])  # numpy scalars, as the environment passes them
+    got = np.array([kernel.up_z(*row) for row in q])
     assert np.array_equal(got, want, equal_nan=True)
     assert np.array_equal(np.signbit(got), np.signbit(want))
+    # the sums left to right: another order gives other bits on some rows
+    with np.errstate(all="ignore"):
+        other = 1.0 - 2.0 * (q[:, 1] ** 2 + q[:, 2] ** 2) / (q[:, 0] ** 2 + (q[:, 1] ** 2 + (q[:, 2] ** 2 + q[:, 3] ** 2)))
+    assert not np.array_equal(other[10:], want[10:])
 
 
 def _reference_step(st, k, s, half, exact_contacts, survive_term):
-    """``advance``'s contract written with physics's numpy functions (the pre-kernel code)."""
+    """``advance``'s contract run in Python, row by row, with ``coevo.reward``'s
+    functions as the environment calls them (numpy scalars, numpy's arithmetic)."""
     run = st["active"].copy()
     qv = st["qv"]
-    q = qv[:, :15]
-    forward = (st["x_after"] - st["x_before"]) / st["dt"] * s.forward_reward_weight
-    reward = (forward + st["survive"]) - (st["ctrl_cost"] + st["contact"])
-    blown = physics.non_finite(q, qv[:, 15:], reward, physics.instability(st["warn"])) | st["error"]
-    flags = {"non_finite": blown & run, "edge": physics.off_edge(q, half) & run,
-             "unhealthy": ~st["healthy"] & run if s.terminate_when_unhealthy else np.zeros_like(run),
-             "flipped": physics.flipped(q, s) & run}
     w1 = s.stall_window + 1
-    st["x_hist"][run, k % w1] = q[run, 0]
-    flags["stalled"] = physics.stalled(q[:, 0], st["x_hist"][:, (k + 1) % w1], k, s) & run
-    ended = np.zeros_like(run)
-    for f in flags.values():
-        ended |= f
-    reason = physics.termination_reason(flags)
-    good = run & ~blown
-    st["steps"] += run
-    st["total"][good] += reward[good]
-    st["terms"][0, good] += forward[good]
-    st["terms"][1, good] -= st["ctrl_cost"][good]
-    if exact_contacts:
-        st["terms"][2, good] -= st["contact"][good]
-    if survive_term:
-        st["terms"][3, good] += st["survive"][good]
-    st["final_x"][good] = q[good, 0]
-    st["obs"][good] = qv[good, 2:]
-    st["x_before"][run] = st["x_after"][run]
-    if k >= st["max_steps"]:
-        reason[run & ~ended] = physics.TIME_LIMIT
-        ended |= run
-    st["reason"][ended] = reason[ended]
-    st["active"] &= ~ended
-    return int(ended.sum())
+    ended = 0
+    for i in np.flatnonzero(run):
+        st["steps"][i] += 1
+        q = qv[i]
+        forward = reward.forward_reward(reward.velocity(st["x_before"][i], st["x_after"][i], st["dt"]),
+                                        s.forward_reward_weight)
+        r = reward.total_reward(forward, st["survive"][i], st["ctrl_cost"][i], st["contact"][i])
+        unstable = bool(physics.instability(st["warn"][i:i + 1])[0]) or bool(st["error"][i])
+        is_blown = reward.blown(bool(np.isfinite(q).all()), r, unstable)
+        st["x_hist"][i, k % w1] = q[0]
+        code = reward.end_code(
+            is_blown, reward.off_edge(q[0], q[1], *half), s.terminate_when_unhealthy and not st["healthy"][i],
+            reward.flipped(reward.up_z(*q[3:7]), s.flip_threshold),
+            reward.stalled(q[0], st["x_hist"][i, (k + 1) % w1], k, s.stall_window, s.stall_distance))
+        if not is_blown:
+            st["total"][i] += r
+            st["terms"][0, i] += forward
+            st["terms"][1, i] -= st["ctrl_cost"][i]
+            if exact_contacts:
+                st["terms"][2, i] -= st["contact"][i]
+            if survive_term:
+                st["terms"][3, i] += st["survive"][i]
+            st["final_x"][i] = q[0]
+            st["obs"][i] = q[2:]
+        st["x_before"][i] = st["x_after"][i]
+        if code == reward.RUNNING and k >= st["max_steps"]:
+            code = reward.TIME_LIMIT_CODE
+        if code != reward.RUNNING:
+            st["reason"][i] = reward.REASONS[code]
+            st["active"][i] = False
+            ended += 1
+    return ended
 
 
 def _reference_by_step(st, s, half, exact_contacts, survive_term):
@@ -116,7 +122,7 @@ def _ties(st, half, k, stall_distance, w1):
     qv[3, 0], st["x_hist"][3, (k + 1) % w1] = 1.0, 1.0 - stall_distance  # moved exactly stall_distance
     qv[4, -1] = np.nan  # the last qvel only
     st["x_after"][rows] = qv[rows, 0]
-    return float(physics.up_z(qv[0:1, :15])[0])
+    return float(reward.up_z(*qv[0, 3:7]))
 
 
 def test_advance_is_the_numpy_bookkeeping():
@@ -135,7 +141,8 @@ def test_advance_is_the_numpy_bookkeeping():
         got = {key: v.copy() if isinstance(v, np.ndarray) else v for key, v in want.items()}
         got["code"] = np.zeros(n, dtype=np.int8)
         run0 = want["active"].copy()
-        ended_want = _reference_by_step(want, s, half, exact_contacts, survive_term)
+        with np.errstate(all="ignore"):  # the NaN rows, as in the environment's numpy scalars
+            ended_want = _reference_by_step(want, s, half, exact_contacts, survive_term)
         ended = kernel.advance(
             kernel.Rows(got["active"], got["steps"], got["code"], got["x_before"], got["x_hist"], got["total"],
                         got["terms"], got["final_x"], got["obs"]),
