@@ -24,12 +24,13 @@ import psutil
 
 from coevo import controller
 from coevo import morphology as M
+from coevo.ant_settings import AntSettings
 from coevo.evaluation.batch_pool import BatchPool
 from coevo.evaluation.contract import Job
 
 TERRAINS = ["flat", "rough:block_size=2,floor_height=0.4", "hills:scale=10,floor_height=2.4"]
-ENV = {"contact_cost_weight": 0.0, "healthy_reward": 0.0, "terminate_when_unhealthy": False,
-       "stall_window": 30, "flip_threshold": -0.75}
+ENV = AntSettings(contact_cost_weight=0.0, healthy_reward=0.0, terminate_when_unhealthy=False,
+                  stall_window=30, flip_threshold=-0.75)
 
 
 def rss_mb(pids: list[int]) -> tuple[float, list[float]]:

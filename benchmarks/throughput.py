@@ -73,9 +73,9 @@ from coevo.evaluation.batch_pool import BatchPool
 from coevo.evaluation.contract import Job
 from coevo.evaluation.pool import run_job
 
-STUDY = {"contact_cost_weight": 0.0, "healthy_reward": 0.0, "terminate_when_unhealthy": False}
-NO_TERMINATIONS = {**STUDY, "stall_window": None, "flip_threshold": None}
-STUDY_TERMINATIONS = {**STUDY, "stall_window": 300, "flip_threshold": -0.75}
+STUDY = physics.AntSettings(contact_cost_weight=0.0, healthy_reward=0.0, terminate_when_unhealthy=False)
+NO_TERMINATIONS = STUDY.model_copy(update={"stall_window": None, "flip_threshold": None})
+STUDY_TERMINATIONS = STUDY.model_copy(update={"stall_window": 300, "flip_threshold": -0.75})
 
 
 def cpu_model() -> str:
@@ -88,11 +88,11 @@ def cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
-def make_jobs(n: int, terrain: str, steps: int, env_kwargs: dict, seed: int = 0) -> list[Job]:
+def make_jobs(n: int, terrain: str, steps: int, settings: physics.AntSettings, seed: int = 0) -> list[Job]:
     rng = np.random.default_rng(seed)
     return [
         Job(M.DEFAULT_BOUNDS.sample(rng), rng.normal(0, 0.1, controller.N_PARAMS), terrain, int(rng.integers(2**31)),
-            env_kwargs, steps)
+            settings, steps)
         for _ in range(n)
     ]
 
@@ -107,7 +107,7 @@ class RawReplay:
     runs, then replayed, timed, with nothing but ``mj_step``."""
 
     def __init__(self, jobs: list[Job], lengths: list[int] | None = None) -> None:
-        self.settings = settings = physics.AntSettings(**jobs[0].env_kwargs)
+        self.settings = settings = jobs[0].settings
         self.episodes = []
         for k, job in enumerate(jobs):
             steps = job.max_steps if lengths is None else lengths[k]
@@ -239,7 +239,7 @@ def joblib_rate(jobs: list[Job], cores: int) -> float | None:
 
     get_reusable_executor().shutdown(wait=True)  # fresh workers: no physics.build caches from an earlier repetition
     with Parallel(n_jobs=cores, backend="loky") as par:
-        par(delayed(run_job)(j) for j in make_jobs(cores, jobs[0].terrain, 5, jobs[0].env_kwargs, seed=99))
+        par(delayed(run_job)(j) for j in make_jobs(cores, jobs[0].terrain, 5, jobs[0].settings, seed=99))
         t0 = time.perf_counter()
         results = par(delayed(run_job)(j) for j in jobs)
         wall = time.perf_counter() - t0

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 ANT_V5_HEALTHY_Z_RANGE = (0.2, 1.0)
 """Ant-v5's default healthy z range, metres."""
@@ -66,10 +66,9 @@ class AntSettings(BaseModel):
         0.02, ge=0, description="clearance between the body's lowest bound and the ground, m"
     )
 
-    @model_validator(mode="after")
-    def _ranges(self) -> "AntSettings":
-        for name in ("contact_force_range", "healthy_z_range"):
-            r = getattr(self, name)
-            if r is not None and not (r[0] <= r[1]):
-                raise ValueError(f"{name} must be (low, high) with low <= high, got {r}")
-        return self
+    @field_validator("contact_force_range", "healthy_z_range")
+    @classmethod
+    def _range(cls, r: tuple[float, float] | None) -> tuple[float, float] | None:
+        if r is not None and not r[0] <= r[1]:
+            raise ValueError(f"must be (low, high) with low <= high, got {r}")
+        return r

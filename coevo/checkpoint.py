@@ -179,9 +179,9 @@ def check_resumable(saved: dict[str, Any], now: dict[str, Any], config_file: str
     """A resume continues the run the checkpoint was made with: any change outside
     ``budget`` is refused, and so is a budget below the checkpoint's (ConfigError
     naming the field; ``config_file`` is where ``now`` was read from)."""
-    from coevo.config import ConfigError, flat_keys
+    from coevo.config import ConfigError, flat_keys, resolved
 
-    a, b = flat_keys(saved), flat_keys(now)
+    a, b = flat_keys(resolved(saved)), flat_keys(now)
     for key in sorted(set(a) | set(b)):
         if key.startswith(RESUMABLE):
             old, new = a.get(key), b.get(key)

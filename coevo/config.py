@@ -16,12 +16,13 @@ from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic.fields import FieldInfo
 
 from coevo.ant_settings import AntSettings
 from coevo.constraints import CONSTRAINTS
 from coevo.encoders import ENCODERS
 from coevo.config_files import (  # noqa: F401  (re-exported: the loading half of the config)
-    ConfigArgumentError, ConfigError, apply_overrides, flat_keys, key_path, parse_value, read_config_file,
+    ConfigArgumentError, ConfigError, key_path, apply_overrides, flat_keys, parse_value, read_config_file,
 )
 from coevo.morphology import MorphologyBounds
 from coevo.normalisation import ObsNormConfig
@@ -98,51 +99,44 @@ class GenomeConfig(_Model):
         return self
 
 
-_ANT_V5 = {k: f.default for k, f in AntSettings.model_fields.items()}
-"""Ant-v5's defaults (declared once, in ``coevo.ant_settings``), quoted beside the study's."""
+def _study(name: str, default: Any, *more: Any) -> Any:
+    """``AntSettings``' field ``name`` (its type, bounds and description, declared
+    there once) with the study's default, and ``more`` constraints (``Field``s)."""
+    ant_v5 = AntSettings.model_fields[name]
+    described = Field(description=f"{ant_v5.description} (Ant-v5: {ant_v5.default})")
+    return FieldInfo.merge_field_infos(ant_v5, described, *more, default=default)
 
 
-class EnvConfig(_Model):
-    """Episode settings, passed to ``coevo/TerrainAnt-v0`` as keywords.
+class EnvConfig(AntSettings):
+    """Episode settings: every ``AntSettings`` field (``coevo.ant_settings``) and
+    the episode length. ``settings()`` is what a ``Job`` carries.
 
-    The defaults are the study's (Triebold's reward: forward velocity − 0.5·Σa²,
-    no healthy bonus, no contact cost, no unhealthy termination; stall and flip
-    terminations on), not Ant-v5's.
+    The defaults are the study's where they differ from Ant-v5's (Triebold's reward:
+    forward velocity − 0.5·Σa², no healthy bonus, no contact cost, no unhealthy
+    termination; stall and flip terminations on). The observation stays the
+    controller's 27 numbers.
     """
 
+    model_config = ConfigDict(allow_inf_nan=False)  # frozen, no unknown keys: AntSettings'
+
+    ctrl_cost_weight: float = _study("ctrl_cost_weight", 0.5, Field(ge=0))
+    contact_cost_weight: float = _study("contact_cost_weight", 0.0, Field(ge=0))
+    healthy_reward: float = _study("healthy_reward", 0.0)
+    terminate_when_unhealthy: bool = _study("terminate_when_unhealthy", False)
+    stall_window: int | None = _study("stall_window", 300)
+    flip_threshold: float | None = _study("flip_threshold", -0.75)
     episode_steps: int = Field(1000, ge=1, description="Control steps per episode (0.05 s each).")
-    forward_reward_weight: float = Field(1.0, description="Weight of forward velocity (m/s) in the reward.")
-    ctrl_cost_weight: float = Field(0.5, ge=0, description="Weight of Σa² in the reward.")
-    contact_cost_weight: float = Field(
-        0.0, ge=0, description=f"Weight of the clipped Σcfrc_ext² (Ant-v5: {_ANT_V5['contact_cost_weight']:g})."
-    )
-    healthy_reward: float = Field(0.0, description=f"Reward per step while healthy (Ant-v5: {_ANT_V5['healthy_reward']:g}).")
-    terminate_when_unhealthy: bool = Field(False, description="End the episode when the torso leaves healthy_z_range.")
-    healthy_z_range: tuple[float, float] | None = Field(
-        None, description="Healthy torso height range, m; None: follows the morphology."
-    )
-    reset_noise_scale: float = Field(
-        _ANT_V5["reset_noise_scale"], ge=0, description="Ant-v5's reset noise on qpos (uniform) and qvel (normal)."
-    )
-    stall_window: int | None = Field(
-        300, ge=1, description="End the episode when x advanced less than stall_distance over this many control steps (None: off)."
-    )
-    stall_distance: float = Field(0.01, ge=0, description="Minimum forward progress over stall_window, m.")
-    flip_threshold: float | None = Field(
-        -0.75, ge=-1, le=1, description="End the episode when the torso up-axis z component drops below this (None: off)."
-    )
 
-    @field_validator("healthy_z_range")
+    @field_validator("include_cfrc_ext_in_observation", "exclude_current_positions_from_observation")
     @classmethod
-    def _range(cls, r: tuple[float, float] | None) -> tuple[float, float] | None:
-        if r is not None and not r[0] < r[1]:
-            raise ValueError("must be (low, high) with low < high, m")
-        return r
+    def _controller_observation(cls, value: bool, info: Any) -> bool:
+        if value != AntSettings.model_fields[info.field_name].default:
+            raise ValueError(f"must be {not value}: the controller takes the 27 default observations")
+        return value
 
-    def env_kwargs(self) -> dict[str, Any]:
-        """Keywords for ``gymnasium.make("coevo/TerrainAnt-v0", ...)`` (the episode
-        length is the caller's ``max_episode_steps``)."""
-        return self.model_dump(exclude={"episode_steps"})
+    def settings(self) -> AntSettings:
+        """The episodes' settings, typed and frozen (the episode length is the job's ``max_steps``)."""
+        return AntSettings(**{k: getattr(self, k) for k in AntSettings.model_fields})
 
 
 class PartitionConfig(_Model):
@@ -352,6 +346,16 @@ def load_config(
     except ValueError as exc:  # the checks' one line, naming the field
         raise ConfigError(str(exc)) from None
     return config
+
+
+def resolved(doc: dict[str, Any]) -> dict[str, Any]:
+    """A config document as this version dumps it (``model_dump``): a checkpoint's
+    from before a field was added gets that field's default, so a resume compares like
+    with like; a document that does not validate is returned as it is."""
+    try:
+        return RunConfig.model_validate(doc).model_dump(mode="json")
+    except ValidationError:
+        return doc
 
 
 def dump_config(config: RunConfig) -> str:

@@ -73,7 +73,7 @@ class Trainer:
             self.handler.check_encoder(self.encoder)
         self.n_genes = N_PARAMS + int(self.encoder.n_genes)
         self.schedule = SCHEDULES.get(config.training.schedule)
-        self.env_kwargs = config.env.env_kwargs()
+        self.env_kwargs = config.env.settings()  # a Job's typed settings (AntSettings)
         self.episode_steps = config.env.episode_steps
         self.validation_steps = config.validation_episode_steps
         all_train = terrain_list(config.training.suite, config.training.terrains)

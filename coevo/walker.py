@@ -55,7 +55,8 @@ class Walker:
         weights: ``(728,)`` controller parameters (``coevo.controller`` layout), the
             observation normalisation folded in.
         obs_mean, obs_std: ``(27,)`` each, the normalisation it ran with (None: off).
-        env_kwargs: the run's ``coevo/TerrainAnt-v0`` keywords (``config.env``).
+        settings: the run's reward and termination settings (``config.env.settings()``;
+            ``env_kwargs``: the same as ``coevo/TerrainAnt-v0`` keywords).
         steps: the run's validation episode length, control steps (the default).
         seed: the reset seed ``coevo evaluate`` uses first (the default).
         penalty: the entry's constraint penalty (its score is return − penalty).
@@ -67,7 +68,7 @@ class Walker:
     param_names: tuple[str, ...]
     obs_mean: np.ndarray | None
     obs_std: np.ndarray | None
-    env_kwargs: dict[str, Any]
+    settings: Any  # coevo.ant_settings.AntSettings
     steps: int
     seed: int
     penalty: float
@@ -76,6 +77,11 @@ class Walker:
     generation: int
     run_dir: Path
     config: Any = field(repr=False)  # coevo.config.RunConfig of the run
+
+    @property
+    def env_kwargs(self) -> dict[str, Any]:
+        """The run's settings as ``coevo/TerrainAnt-v0`` keywords (``AntSettings`` fields)."""
+        return self.settings.model_dump()
 
     @property
     def body(self) -> dict[str, float]:
@@ -105,7 +111,7 @@ class Walker:
         from coevo.evaluation.rollout import ENV_ID
 
         return gymnasium.make(ENV_ID, morphology=self.body, terrain=terrain,
-                              max_episode_steps=self._steps(steps), **self.env_kwargs)
+                              max_episode_steps=self._steps(steps), settings=self.settings)
 
     def rollout(self, terrain: Any, steps: int | None = None, seed: int | None = None) -> Episode:
         """One episode on ``terrain``: ``coevo evaluate``'s for the same terrain, ``steps``
@@ -115,7 +121,7 @@ class Walker:
 
         name = make_terrain(terrain).name
         seed = self.seed if seed is None else int(seed)
-        r = rollout(self.morphology, self.weights, name, seed=seed, env_kwargs=self.env_kwargs,
+        r = rollout(self.morphology, self.weights, name, seed=seed, env_kwargs=self.settings,
                     max_steps=self._steps(steps))
         total = float(r.total_return)
         return Episode(name, float(r.distance) if r.steps else float("nan"), int(r.steps), r.reason,
@@ -146,7 +152,7 @@ def load_walker(path: str | Path, entry: str | int = "last") -> Walker:
         param_names=tuple(run.param_names),
         obs_mean=None if e.obs_mean is None else np.array(e.obs_mean),
         obs_std=None if e.obs_std is None else np.array(e.obs_std),
-        env_kwargs=cfg.env.env_kwargs(),
+        settings=cfg.env.settings(),
         steps=cfg.validation_episode_steps,
         seed=episode_seeds(cfg.seed, 1)[0],
         penalty=float(e.penalty),

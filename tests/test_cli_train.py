@@ -90,7 +90,7 @@ def test_evaluate_reports_distances_and_replays_for_other_lengths(tiny_run: Path
     assert (short["steps"], long["steps"]) == (25, 60)
     run = load_run(tiny_run, "last")
     seed = int_seed(child_seed(np.random.SeedSequence(run.config.seed), 100, 0))
-    want = rollout(run.entry.morphology, run.entry.weights, "flat", seed=seed, env_kwargs=run.config.env.env_kwargs(),
+    want = rollout(run.entry.morphology, run.entry.weights, "flat", seed=seed, env_kwargs=run.config.env.settings(),
                    max_steps=60)
     (row,) = long["groups"]["terrains"]["scores"]
     assert row["distances"] == [want.distance] and row["steps"] == [want.steps] and row["reasons"] == [want.reason]
@@ -137,7 +137,7 @@ def test_evaluate_gives_the_reference_episodes_whatever_the_threads(tiny_run: Pa
     root = np.random.SeedSequence(run.config.seed)
     expected = [
         rollout(run.entry.morphology, run.entry.weights, one[0]["terrain"], seed=int_seed(child_seed(root, 100, k)),
-                env_kwargs=run.config.env.env_kwargs(), max_steps=run.config.env.episode_steps).total_return
+                env_kwargs=run.config.env.settings(), max_steps=run.config.env.episode_steps).total_return
         for k in range(2)
     ]
     assert one[0]["returns"] == expected

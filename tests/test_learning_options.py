@@ -104,7 +104,7 @@ def test_normalised_entries_replay_their_validation_scores_exactly(tmp_path: Pat
     tr = Trainer(cfg, tmp_path / "scratch", workers=1)
     for t, want in entry["scores"].items():  # the stored weights, the validation seed of each environment
         (again,) = score_entry(arrays[f"morphology_{entry['index']}"], arrays[entry["weights"]], [t],
-                               env_kwargs=cfg.env.env_kwargs(), episode_steps=cfg.env.episode_steps,
+                               settings=cfg.env.settings(), episode_steps=cfg.env.episode_steps,
                                seeds=[tr._val_seed[t]], penalty=entry["penalty"], evaluator=tr.evaluator)
         assert again.score == want, t
     assert all(r["validation_distance"] is not None for r in recs)

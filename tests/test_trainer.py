@@ -100,7 +100,7 @@ def test_validation_steps_set_the_validation_episodes_only(tmp_path: Path):
     assert [r["env_steps"] for r in b] == [r["env_steps"] + 2 * (30 - 12) for r in a]
     cfg, entry = longer.config, longer.archive.entries[-1]
     for t, want in entry.scores.items():
-        (again,) = score_entry(entry.morphology, entry.weights, [t], env_kwargs=cfg.env.env_kwargs(),
+        (again,) = score_entry(entry.morphology, entry.weights, [t], settings=cfg.env.settings(),
                                episode_steps=30, seeds=[longer._val_seed[t]], penalty=entry.penalty,
                                evaluator=longer.evaluator)
         assert again.score == want and again.steps == [30], t
@@ -138,7 +138,7 @@ def test_validating_the_centre_scores_the_search_distributions_mean(tmp_path: Pa
     assert [r["generalist_score"] for r in a] != [r["generalist_score"] for r in c]
     entry = centre.archive.entries[-1]
     for t, want in entry.scores.items():
-        (again,) = score_entry(entry.morphology, entry.weights, [t], env_kwargs=centre.config.env.env_kwargs(),
+        (again,) = score_entry(entry.morphology, entry.weights, [t], settings=centre.config.env.settings(),
                                episode_steps=12, seeds=[centre._val_seed[t]], penalty=entry.penalty,
                                evaluator=centre.evaluator)
         assert again.score == want, t

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -49,13 +50,13 @@ def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, 
     for suite in suites:
         terrains = suite_terrains(suite)
         scores = evaluate_terrains(
-            chosen, terrains if evaluate else [], env_kwargs=cfg.env.env_kwargs(), episode_steps=steps or cfg.validation_episode_steps,
+            chosen, terrains if evaluate else [], settings=cfg.env.settings(), episode_steps=steps or cfg.validation_episode_steps,
             seeds=seeds, workers=workers, cache_path=rdir / CACHE_NAME.format(suite=suite), progress=progress,
         )
         missing = sum(t not in scores for t in terrains)
         if missing:
             row.setdefault("blanks", {})[suite] = _why_blank(
-                rdir / CACHE_NAME.format(suite=suite), chosen, cfg.env.env_kwargs(),
+                rdir / CACHE_NAME.format(suite=suite), chosen, cfg.env.settings(),
                 steps or cfg.validation_episode_steps, seeds, missing)
         have = [TerrainScore(t, scores[t]["returns"], scores[t]["score"], scores[t]["distances"], scores[t]["steps"],
                              scores[t]["reasons"]) for t in terrains if t in scores]
@@ -64,7 +65,7 @@ def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, 
     return row
 
 
-def _why_blank(path: Path, entry, env_kwargs: dict, steps: int, seeds: list[int], missing: int) -> str:
+def _why_blank(path: Path, entry, settings: Any, steps: int, seeds: list[int], missing: int) -> str:
     """Why a suite's cache lacks terrains: missing, made for another entry or settings, or partial."""
     import json as _json
 
@@ -72,7 +73,7 @@ def _why_blank(path: Path, entry, env_kwargs: dict, steps: int, seeds: list[int]
 
     if not path.is_file():
         return f"no {path.name}"
-    key = cache_key(entry_digest(entry.morphology, entry.weights, entry.penalty), env_kwargs, steps, seeds)
+    key = cache_key(entry_digest(entry.morphology, entry.weights, entry.penalty), settings, steps, seeds)
     try:
         old = _json.loads(path.read_text()).get("key", {})
     except (OSError, ValueError, AttributeError):

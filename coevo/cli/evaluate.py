@@ -64,7 +64,7 @@ def evaluate(
                     for k in range(0, len(ts), chunk):  # a few terrains a map, to show progress; each episode is its job's
                         tick(g, k, len(ts))
                         results[g] += score_entry(
-                            chosen.morphology, chosen.weights, ts[k : k + chunk], env_kwargs=cfg.env.env_kwargs(),
+                            chosen.morphology, chosen.weights, ts[k : k + chunk], settings=cfg.env.settings(),
                             episode_steps=steps or cfg.validation_episode_steps, seeds=seeds, penalty=chosen.penalty,
                             evaluator=ev,
                         )

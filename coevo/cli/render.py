@@ -67,7 +67,7 @@ def render(
         chosen, cfg = run.entry, run.config
         data = [make_terrain(t) for t in specs]
         episode_seed = episode_seeds(cfg.seed, 1)[0] if seed is None else int(seed)
-        kwargs = dict(seed=episode_seed, env_kwargs=cfg.env.env_kwargs(), max_steps=steps or cfg.validation_episode_steps,
+        kwargs = dict(seed=episode_seed, env_kwargs=cfg.env.settings(), max_steps=steps or cfg.validation_episode_steps,
                       seconds=seconds, width=width, height=height, fast=fast)
         try:
             if layout is not None:

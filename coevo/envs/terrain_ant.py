@@ -19,7 +19,9 @@ Keywords beyond Ant-v5's (all settings live in ``coevo.physics.AntSettings``):
   under the torso;
 - ``stall_window`` / ``stall_distance``, ``flip_threshold``: the study's extra
   terminations (off by default; the study used 300, 0.01 and -0.75);
-- ``spawn_margin``: clearance of the spawn, metres.
+- ``spawn_margin``: clearance of the spawn, metres;
+- ``settings``: an ``AntSettings`` instead of its fields as keywords (what a
+  ``Job`` carries; ``rollout`` passes it so).
 
 The reward and the terminations are ``coevo.reward``'s functions, the ones the
 batched evaluator compiles.
@@ -70,13 +72,17 @@ class TerrainAntEnv(AntEnv):
         terrain: Any = "flat",
         xml_file: str = "ant.xml",
         default_camera_config: dict[str, float | int] = DEFAULT_CAMERA_CONFIG,
+        settings: physics.AntSettings | None = None,
         **kwargs: Any,
     ):
         """``morphology``, ``terrain`` and ``xml_file`` as ``physics.build`` takes them;
-        every ``physics.AntSettings`` field as a keyword (their defaults are Ant-v5's,
+        the settings as ``settings`` (typed, as a ``Job`` carries them) or every
+        ``physics.AntSettings`` field as a keyword (their defaults are Ant-v5's,
         declared there once); other keywords go to ``MujocoEnv`` (``render_mode``, ...)."""
-        fields = physics.AntSettings.model_fields
-        settings = physics.AntSettings(**{k: kwargs.pop(k) for k in list(kwargs) if k in fields})
+        fields = {k: kwargs.pop(k) for k in list(kwargs) if k in physics.AntSettings.model_fields}
+        if settings is not None and fields:
+            raise ValueError(f"give settings or AntSettings keywords, not both (got settings and {sorted(fields)})")
+        settings = physics.AntSettings(**fields) if settings is None else physics.AntSettings.model_validate(settings)
         self.settings = settings
         # built before AntEnv.__init__, which calls _initialize_simulation
         self.ant = physics.build(morphology, terrain, settings, xml_file)

@@ -57,11 +57,11 @@ alone) and its bookkeeping (``Episodes.give_away``); ``resume`` on another
 evaluator, in another process, continues them, and the results are the same bits.
 
 Fallback to the reference path (``rollout``, in this process, one by one):
-jobs whose ``env_kwargs`` hold keywords that are not ``AntSettings`` fields or
-``xml_file``, whose observation is not the controller's 27 values
+jobs whose observation is not the controller's 27 values
 (``include_cfrc_ext_in_observation``, positions not excluded), and any job whose
-reset raises in MuJoCo; and invalid jobs (bad settings, ``max_steps < 1``, not
-728 weights), so that the reference raises its own error.
+reset raises in MuJoCo; and invalid jobs (``max_steps < 1``, not 728 weights), so
+that the reference raises its own error. A job's settings are typed
+(``Job.settings``): nothing here validates them again.
 """
 
 from __future__ import annotations

@@ -23,11 +23,11 @@ from coevo.lru import Lru
 
 @dataclass(frozen=True, eq=False)
 class Prepared:
-    """A job the batch path can run: its settings and ``xml_file``."""
+    """A job the batch path can run, with its settings and ``xml_file``."""
 
     index: int
     job: Job
-    settings: Any  # physics.AntSettings
+    settings: physics.AntSettings
     xml_file: str
 
 
@@ -98,21 +98,13 @@ def weights_of(prepared: Sequence[Prepared]) -> np.ndarray:
 
 
 def prepare(index: int, job: Job) -> Prepared | None:
-    """The job's settings if the batch path reproduces it, else None (reference path)."""
-    kwargs = dict(job.env_kwargs or {})
-    xml_file = kwargs.pop("xml_file", "ant.xml")
-    if not isinstance(xml_file, str) or set(kwargs) - set(physics.AntSettings.model_fields):
-        return None
-    try:
-        settings = physics.AntSettings(**kwargs)
-    except ValueError:  # pydantic's ValidationError: the reference raises its own
-        return None
+    """The job if the batch path reproduces it, else None (the reference path)."""
+    settings = job.settings
     if settings.include_cfrc_ext_in_observation or not settings.exclude_current_positions_from_observation:
         return None  # not the controller's 27 observations: the reference raises or runs as it does
     if int(job.max_steps) < 1 or np.size(job.weights) != controller.N_PARAMS:
         return None
-    return Prepared(index, job, settings, xml_file)
-
+    return Prepared(index, job, settings, job.xml_file)
 
 
 def models_for(cache: "ModelCache", members: list[Prepared]) -> list:

@@ -15,6 +15,8 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from coevo.ant_settings import AntSettings
+
 CACHE_FORMAT = "coevo-report-evaluation/2"
 
 Progress = Callable[[str, int, int], None]
@@ -46,10 +48,25 @@ def entry_digest(morphology: np.ndarray, weights: np.ndarray, penalty: float) ->
     return h.hexdigest()[:16]
 
 
-def cache_key(digest: str, env_kwargs: Mapping[str, Any], episode_steps: int, seeds: Sequence[int]) -> dict[str, Any]:
+KEYED_SETTINGS = (
+    "forward_reward_weight", "ctrl_cost_weight", "contact_cost_weight", "healthy_reward", "terminate_when_unhealthy",
+    "healthy_z_range", "reset_noise_scale", "stall_window", "stall_distance", "flip_threshold",
+)
+"""The settings every key names (those a run config could set before its env section took
+every ``AntSettings`` field); any other is named only where it is not Ant-v5's default,
+so the keys of caches written before are the same JSON."""
+
+
+def settings_key(settings: AntSettings) -> dict[str, Any]:
+    """The cache key's ``env_kwargs``: `KEYED_SETTINGS`, then any other field not at its default."""
+    doc, default = settings.model_dump(mode="json"), AntSettings().model_dump(mode="json")
+    return {**{k: doc[k] for k in KEYED_SETTINGS}, **{k: v for k, v in doc.items() if v != default[k]}}
+
+
+def cache_key(digest: str, settings: AntSettings, episode_steps: int, seeds: Sequence[int]) -> dict[str, Any]:
     from coevo.terrains.common import NCOL, NROW, SIZE_X, SIZE_Y
 
-    return {"entry": digest, "env_kwargs": json.loads(json.dumps(dict(env_kwargs))),
+    return {"entry": digest, "env_kwargs": settings_key(settings),
             "episode_steps": int(episode_steps), "seeds": [int(s) for s in seeds],
             "grid": [NROW, NCOL, SIZE_X, SIZE_Y]}  # a spec names other heights on another grid
 
@@ -91,7 +108,7 @@ def evaluate_terrains(
     entry: Any,
     terrains: Sequence[str],
     *,
-    env_kwargs: Mapping[str, Any],
+    settings: AntSettings,
     episode_steps: int,
     seeds: Sequence[int],
     workers: int,
@@ -106,7 +123,7 @@ def evaluate_terrains(
     from coevo.evaluation.backends import make_evaluator
     from coevo.evaluation.suite import score_entry
 
-    key = cache_key(entry_digest(entry.morphology, entry.weights, entry.penalty), env_kwargs, episode_steps, seeds)
+    key = cache_key(entry_digest(entry.morphology, entry.weights, entry.penalty), settings, episode_steps, seeds)
     cached = load_cache(cache_path, key)
     todo = [t for t in terrains if t not in cached]
     if not todo:
@@ -119,7 +136,7 @@ def evaluate_terrains(
     try:
         for k in range(0, total, chunk):
             part = todo[k : k + chunk]
-            for s in score_entry(entry.morphology, entry.weights, part, env_kwargs=dict(env_kwargs),
+            for s in score_entry(entry.morphology, entry.weights, part, settings=settings,
                                  episode_steps=episode_steps, seeds=list(seeds), penalty=entry.penalty, evaluator=ev):
                 cached[s.terrain] = {"score": s.score, "returns": s.returns, "distances": s.distances,
                                      "steps": s.steps, "reasons": s.reasons}

@@ -13,9 +13,11 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
-from typing import Any, Protocol, Sequence, runtime_checkable
+from typing import Protocol, Sequence, runtime_checkable
 
 import numpy as np
+
+from coevo.ant_settings import AntSettings
 
 CONTROL_DT = 0.05
 """Seconds per control step: Ant-v5's timestep 0.01 × frame_skip 5."""
@@ -30,16 +32,19 @@ class Job:
         weights: ``(728,)`` controller parameters.
         terrain: a terrain spec string (``TerrainData.name``).
         seed: the episode's reset seed.
-        env_kwargs: keywords for ``coevo/TerrainAnt-v0``.
+        settings: the reward and termination settings (frozen; a run's are
+            ``config.env.settings()``).
         max_steps: control steps before truncation.
+        xml_file: the Ant model file ``physics.build`` starts from.
     """
 
     morphology: np.ndarray
     weights: np.ndarray
     terrain: str
     seed: int
-    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    settings: AntSettings = field(default_factory=AntSettings)
     max_steps: int = 1000
+    xml_file: str = "ant.xml"
 
 
 @dataclass(frozen=True)

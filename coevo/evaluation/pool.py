@@ -27,7 +27,8 @@ def run_job(job: Job) -> EpisodeResult:
 
     try:
         return rollout(
-            job.morphology, job.weights, job.terrain, seed=job.seed, env_kwargs=job.env_kwargs, max_steps=job.max_steps
+            job.morphology, job.weights, job.terrain, seed=job.seed, env_kwargs=job.settings, max_steps=job.max_steps,
+            xml_file=job.xml_file,
         )
     except ValueError as exc:
         if not str(exc).startswith("Error:"):  # MuJoCo compiler errors; anything else is a bug

@@ -28,9 +28,21 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from coevo.ant_settings import AntSettings
 from coevo.evaluation.contract import EpisodeResult
 
 ENV_ID = "coevo/TerrainAnt-v0"
+
+
+def split_env_kwargs(env_kwargs: AntSettings | Mapping[str, Any] | None) -> tuple[AntSettings, dict[str, Any]]:
+    """``(settings, other keywords)``: settings as given, or a mapping's ``AntSettings``
+    fields made into settings (the one validation, ValueError naming the field) and its
+    other keywords."""
+    if isinstance(env_kwargs, AntSettings):
+        return env_kwargs, {}
+    kwargs = dict(env_kwargs or {})
+    fields = {k: kwargs.pop(k) for k in list(kwargs) if k in AntSettings.model_fields}
+    return AntSettings(**fields), kwargs
 
 def rollout(
     morphology: Any,
@@ -38,9 +50,10 @@ def rollout(
     terrain: Any,
     *,
     seed: int,
-    env_kwargs: Mapping[str, Any] | None = None,
+    env_kwargs: AntSettings | Mapping[str, Any] | None = None,
     max_steps: int = 1000,
     on_step: Callable[[Any, float | None], None] | None = None,
+    xml_file: str = "ant.xml",
 ) -> EpisodeResult:
     """Run one episode and return its ``EpisodeResult``.
 
@@ -49,11 +62,14 @@ def rollout(
         weights: ``(728,)`` controller parameters (``coevo.controller`` layout).
         terrain: a spec string, config, mapping or ``TerrainData``.
         seed: the environment's reset seed.
-        env_kwargs: further ``coevo/TerrainAnt-v0`` keywords (``AntSettings`` fields).
+        env_kwargs: the episode's ``AntSettings``, or ``coevo/TerrainAnt-v0``
+            keywords: ``AntSettings`` fields (made into settings once, here) and
+            others (``xml_file``, ``render_mode``, ...).
         max_steps: control steps before truncation (reason ``"time_limit"``).
         on_step: called as ``on_step(env, None)`` after the reset and
             ``on_step(env, reward)`` after every step (``env``: the unwrapped
             environment, whose ``data`` is the state then), e.g. to record states.
+        xml_file: the Ant model file (``physics.build``), unless ``env_kwargs`` names one.
     """
     import gymnasium
 
@@ -61,15 +77,16 @@ def rollout(
     from coevo import controller, physics
     from coevo.envs.terrain_ant import episode_reason
 
-    kwargs = dict(env_kwargs or {})
-    for key in ("morphology", "terrain", "max_episode_steps"):
+    settings, kwargs = split_env_kwargs(env_kwargs)
+    for key in ("morphology", "terrain", "max_episode_steps", "settings"):
         if key in kwargs:
             raise ValueError(f"env_kwargs: {key!r} is an argument of rollout itself")
+    kwargs.setdefault("xml_file", xml_file)
     if int(max_steps) < 1:
         raise ValueError(f"max_steps must be >= 1 (got {max_steps})")
     brain = controller.unpack(np.asarray(weights, dtype=np.float64).reshape(-1))
     env = gymnasium.make(
-        ENV_ID, morphology=morphology, terrain=terrain, max_episode_steps=int(max_steps), **kwargs
+        ENV_ID, morphology=morphology, terrain=terrain, max_episode_steps=int(max_steps), settings=settings, **kwargs
     )
     try:
         obs, info = env.reset(seed=int(seed))

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from coevo.ant_settings import AntSettings
 from coevo.evaluation.contract import CONTROL_DT, Evaluator, Job
 from coevo.evaluation.pool import LocalEvaluator
 
@@ -53,7 +54,7 @@ def score_entry(
     weights: np.ndarray,
     terrains: list[str],
     *,
-    env_kwargs: dict[str, Any],
+    settings: AntSettings,
     episode_steps: int,
     seeds: list[int],
     penalty: float = 0.0,
@@ -65,7 +66,7 @@ def score_entry(
     ev = evaluator or LocalEvaluator(1)
     results = []
     for first in range(0, len(terrains), TERRAINS_PER_MAP):
-        results += ev.map([Job(morphology, weights, t, s, env_kwargs, episode_steps)
+        results += ev.map([Job(morphology, weights, t, s, settings, episode_steps)
                            for t in terrains[first : first + TERRAINS_PER_MAP] for s in seeds])
     out = []
     k = 0

@@ -16,7 +16,7 @@ import re
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
+from typing import Any, Callable, Iterable, Iterator, Sequence
 
 import numpy as np
 
@@ -61,7 +61,7 @@ class Tile:
 
 
 def record_tiles(morphology: Any, weights: np.ndarray, terrains: Sequence[Any], *, seed: int,
-                 env_kwargs: Mapping[str, Any] | None, max_steps: int) -> list[Tile]:
+                 env_kwargs: Any, max_steps: int) -> list[Tile]:
     """Record one episode per terrain (``TerrainData``), each with reset ``seed``."""
     from coevo.viz.video import record
 
@@ -176,7 +176,7 @@ class GridSummary:
 
 
 def render_grid(morphology: Any, weights: np.ndarray, terrains: Sequence[Any], path: str | Path, *, seed: int,
-                grid: tuple[int, int], env_kwargs: Mapping[str, Any] | None = None, max_steps: int = 1000,
+                grid: tuple[int, int], env_kwargs: Any = None, max_steps: int = 1000,
                 seconds: float | None = None, width: int | None = None, height: int | None = None,
                 fast: bool = False, progress: Callable[[int, int], None] | None = None) -> GridSummary:
     """Record the entry on each terrain and write the tiled video (module docstring).
@@ -215,7 +215,7 @@ def render_grid(morphology: Any, weights: np.ndarray, terrains: Sequence[Any], p
 
 
 def still(morphology: Any, weights: np.ndarray, terrains: Sequence[Any], *, seed: int,
-          env_kwargs: Mapping[str, Any] | None = None, max_steps: int = 1000, grid: tuple[int, int] | None = None,
+          env_kwargs: Any = None, max_steps: int = 1000, grid: tuple[int, int] | None = None,
           tile: tuple[int, int] = TILE, fast: bool = False) -> tuple[np.ndarray, list[Tile]]:
     """Each episode's last state, tiled and labelled with its distance and ending:
     ``(picture, tiles)``."""

@@ -196,12 +196,12 @@ def build_report(
         seeds = episode_seeds(cfg.seed, episodes)
         cache_path = out / (CACHE_FILE if not replay else f"evaluation-{rep.steps}steps.json")
         key = cache_key(entry_digest(chosen.morphology, chosen.weights, chosen.penalty),
-                        cfg.env.env_kwargs(), rep.steps, seeds)
+                        cfg.env.settings(), rep.steps, seeds)
         before = load_cache(cache_path, key)
         done = before
         if evaluate:
             todo = spread([t for t in missing if t not in before], max_envs)
-            done = evaluate_terrains(chosen, todo, env_kwargs=cfg.env.env_kwargs(), episode_steps=rep.steps,
+            done = evaluate_terrains(chosen, todo, settings=cfg.env.settings(), episode_steps=rep.steps,
                                      seeds=seeds, workers=workers, cache_path=cache_path, progress=progress)
             done = {**before, **done}
             rep.evaluated = len(set(done) - set(before))
@@ -289,7 +289,7 @@ def _pictures_of_grid(rep: Report, chosen: Any, cfg: Any, still: bool, video: bo
     from coevo.viz import gl, grid
 
     terrains = [make_terrain(t) for t in spread(suite_terrains(GRID_SUITE), GRID[0] * GRID[1])]
-    kwargs = dict(seed=episode_seeds(cfg.seed, 1)[0], env_kwargs=cfg.env.env_kwargs(), max_steps=rep.steps)
+    kwargs = dict(seed=episode_seeds(cfg.seed, 1)[0], env_kwargs=cfg.env.settings(), max_steps=rep.steps)
     recorded = None
     if video:
         try:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping
+from typing import Any, Callable, Iterable
 
 import numpy as np
 
@@ -61,7 +61,7 @@ def record(
     terrain: Any,
     *,
     seed: int,
-    env_kwargs: Mapping[str, Any] | None = None,
+    env_kwargs: Any = None,
     max_steps: int = 1000,
 ) -> Recording:
     """Run one episode (``rollout``'s, through its ``on_step`` hook) and keep its states."""
@@ -169,7 +169,7 @@ def render_video(
     path: str | Path,
     *,
     seed: int,
-    env_kwargs: Mapping[str, Any] | None = None,
+    env_kwargs: Any = None,
     max_steps: int = 1000,
     seconds: float | None = None,
     width: int = 640,

@@ -14,6 +14,7 @@ import pytest
 
 from coevo import morphology as M
 from coevo import physics
+from coevo.ant_settings import AntSettings
 from coevo.evaluation.batch import BatchEvaluator
 from coevo.evaluation.contract import RETRIES, EpisodeResult, Job
 from coevo.evaluation.pool import LocalEvaluator
@@ -22,17 +23,17 @@ from coevo.terrains.base import TerrainData
 
 pytestmark = pytest.mark.slow  # worker pools, killed workers, whole runs (the quick subset: pytest -m "not slow")
 
-STUDY = {"terminate_when_unhealthy": False, "healthy_reward": 0.0, "contact_cost_weight": 0.0}
+STUDY = AntSettings(terminate_when_unhealthy=False, healthy_reward=0.0, contact_cost_weight=0.0)
 # the study's terminations, with a short stall window so that stalls happen in short episodes
-SHORT = {**STUDY, "stall_window": 25, "flip_threshold": -0.75}
+SHORT = STUDY.model_copy(update={"stall_window": 25, "flip_threshold": -0.75})
 # Ant-v5's reward (contact cost, healthy reward) and unhealthy termination, range measured above ground
-ANT_V5 = {"contact_cost_weight": 5e-4, "healthy_reward": 1.0, "terminate_when_unhealthy": True,
-          "healthy_z_range": (0.35, 2.5), "stall_window": 40}
+ANT_V5 = AntSettings(contact_cost_weight=5e-4, healthy_reward=1.0, terminate_when_unhealthy=True,
+                     healthy_z_range=(0.35, 2.5), stall_window=40)
 TERRAINS = ["flat", "rough:block_size=2,floor_height=0.4", "hills:scale=10,floor_height=2.4"]
 
 
 def reference(job: Job):
-    return rollout(job.morphology, job.weights, job.terrain, seed=job.seed, env_kwargs=job.env_kwargs,
+    return rollout(job.morphology, job.weights, job.terrain, seed=job.seed, env_kwargs=job.settings, xml_file=job.xml_file,
                    max_steps=job.max_steps)
 
 
@@ -58,7 +59,7 @@ def jobs(tmp_path_factory) -> list[Job]:
     for k in range(3):  # contact cost computed exactly, healthy reward, unhealthy terminations
         w = rng.normal(0, 0.3, 728)
         out.append(Job(M.DEFAULT_BOUNDS.sample(rng), w, TERRAINS[k], k, ANT_V5, 60))
-    out.append(Job(M.DEFAULT_MORPHOLOGY, rng.normal(0, 0.3, 728), "flat", 5, {}, 40))  # Ant-v5 itself
+    out.append(Job(M.DEFAULT_MORPHOLOGY, rng.normal(0, 0.3, 728), "flat", 5, AntSettings(), 40))  # Ant-v5 itself
     # a field 1.2 m wide: the torso leaves it ("edge")
     tiny = TerrainData(name="test:tiny", kind="rough", heights=rng.uniform(0, 0.1, (9, 9)), size_x=0.6, size_y=0.6)
     for k in range(2):
@@ -67,8 +68,7 @@ def jobs(tmp_path_factory) -> list[Job]:
     out.append(Job(M.DEFAULT_BOUNDS.sample(rng), np.full(728, np.nan), "flat", 1, STUDY, 50))
     gear = ant_xml_variant(tmp / "gear.xml", 'gear="150"', 'gear="30000"')
     for k in range(3):
-        kwargs = {**STUDY, "xml_file": gear}
-        out.append(Job(M.DEFAULT_BOUNDS.sample(rng), rng.normal(0, 0.5, 728), TERRAINS[k], k, kwargs, 60))
+        out.append(Job(M.DEFAULT_BOUNDS.sample(rng), rng.normal(0, 0.5, 728), TERRAINS[k], k, STUDY, 60, gear))
     # MuJoCo errors in some simulations of a call: an arena that overflows once enough contacts form
     bodies = [(M.DEFAULT_BOUNDS.sample(rng), rng.normal(0, 0.5, 728)) for _ in range(4)]
     out.extend(small_arena_jobs(tmp, bodies))
@@ -76,7 +76,7 @@ def jobs(tmp_path_factory) -> list[Job]:
 
 
 def arena_jobs(xml: str, bodies, terrain: str = "flat", max_steps: int = 60) -> list[Job]:
-    return [Job(m, w, terrain, k, {**STUDY, "xml_file": xml}, max_steps) for k, (m, w) in enumerate(bodies)]
+    return [Job(m, w, terrain, k, STUDY, max_steps, xml) for k, (m, w) in enumerate(bodies)]
 
 
 ARENA_SIZES = range(2048, 65536, 512)
@@ -158,15 +158,15 @@ def test_the_jobs_exercise_every_ending(jobs, references):
     assert kinds == {"flat", "rough", "hills"}
     # early endings at different steps within one batch: the ended ones stop being stepped
     assert len({r.steps for r in references}) > 8
-    contact = [r for j, r in zip(jobs, references) if j.env_kwargs.get("contact_cost_weight", 5e-4) != 0]
+    contact = [r for j, r in zip(jobs, references) if j.settings.contact_cost_weight != 0]
     assert any(r.reward_terms["reward_contact"] < 0 for r in contact)
     assert any(r.reward_terms["reward_survive"] > 0 for r in contact)
     # MuJoCo errors end only the simulations that raised: of the small-arena jobs, some erred, at different steps
-    small = [r for j, r in zip(jobs, references) if "small-" in str(j.env_kwargs.get("xml_file", ""))]
+    small = [r for j, r in zip(jobs, references) if "small-" in j.xml_file]
     erred = [r for r in small if r.reason == "non_finite"]
     assert erred
     assert len(erred) < len(small) or len({r.steps for r in erred}) > 1
-    gear = [r for j, r in zip(jobs, references) if "gear.xml" in str(j.env_kwargs.get("xml_file", ""))]
+    gear = [r for j, r in zip(jobs, references) if "gear.xml" in j.xml_file]
     assert any(r.reason == "non_finite" and r.steps > 1 for r in gear)  # instability warnings mid-episode
     nan = [r for j, r in zip(jobs, references) if np.isnan(j.weights).any()]
     assert nan[0].reason == "non_finite" and nan[0].steps == 1 and nan[0].total_return == 0.0
@@ -187,14 +187,14 @@ def test_errors_and_unsupported_settings_take_the_reference_path(tmp_path):
     rng = np.random.default_rng(0)
     w = rng.normal(0, 0.2, 728)
     body = M.DEFAULT_BOUNDS.sample(rng)
-    # a keyword that is not an AntSettings field: run by rollout, same result
-    job = Job(body, w, "flat", 3, {**STUDY, "render_mode": None}, 30)
+    # an observation that is not the controller's 27 numbers: run by rollout, which raises
+    job = Job(body, w, "flat", 3, STUDY.model_copy(update={"exclude_current_positions_from_observation": False}), 30)
     with BatchEvaluator(2) as ev:
-        (got,) = ev.map([job])
+        with pytest.raises(ValueError):
+            ev.map([job])
         assert ev.fallbacks == 1
-    assert got == reference(job)
     # the reference's own errors: 105 observations for a 27-input brain, a bad body, a failing reset
-    bad = [Job(body, w, "flat", 0, {"include_cfrc_ext_in_observation": True}, 10),
+    bad = [Job(body, w, "flat", 0, AntSettings(include_cfrc_ext_in_observation=True), 10),
            Job(np.full(16, -1.0), w, "flat", 0, STUDY, 10)]
     for job in bad:
         with pytest.raises(ValueError):
@@ -342,20 +342,20 @@ def test_episodes_handed_over_mid_episode_end_as_where_they_started(jobs, refere
     assert len(moved) >= 8 and moved_twice >= 2
     reasons = {references[t].reason for t in moved}
     assert {"stalled", "time_limit"} <= reasons and len(reasons) >= 3, reasons
-    assert all(jobs[t].env_kwargs.get("contact_cost_weight", 5e-4) == 0 for t in moved)  # a persistent batch keeps its own
+    assert all(jobs[t].settings.contact_cost_weight == 0 for t in moved)  # a persistent batch keeps its own
     assert all(jobs[t].max_steps >= MIN_LEFT for t in moved)
 
 
 # ---------------------------------------------------------------- BatchPool: the batch backend's processes
 
 
-STEADY = {**STUDY, "stall_window": None, "flip_threshold": None}
+STEADY = STUDY.model_copy(update={"stall_window": None, "flip_threshold": None})
 """The study's reward without its terminations: every episode runs to its step limit."""
 
 
-def _random_job(rng, terrain, seed, env_kwargs, steps):
+def _random_job(rng, terrain, seed, settings, steps):
     """A random body and brain (drawn in that order from ``rng``)."""
-    return Job(M.DEFAULT_BOUNDS.sample(rng), rng.normal(0, 0.1, 728), terrain, seed, env_kwargs, steps)
+    return Job(M.DEFAULT_BOUNDS.sample(rng), rng.normal(0, 0.1, 728), terrain, seed, settings, steps)
 
 
 @pytest.fixture(scope="module")
@@ -388,7 +388,7 @@ def test_a_busy_worker_that_cannot_give_yet_gives_from_a_later_batch(monkeypatch
 
     rng = np.random.default_rng(8)
     short = [_random_job(rng, "flat", k, STEADY, 10) for k in range(6)]
-    contacts = [_random_job(rng, "flat", k, {**STEADY, "contact_cost_weight": 5e-4}, 300) for k in range(2)]
+    contacts = [_random_job(rng, "flat", k, STEADY.model_copy(update={"contact_cost_weight": 5e-4}), 300) for k in range(2)]
     long = [_random_job(rng, "flat", k, STEADY, 400) for k in range(4)]
     jobs = [j for pair in zip(short, contacts + long) for j in pair]
     want = [reference(j) for j in jobs]
@@ -539,10 +539,10 @@ def test_pool_workers_end_with_a_killed_caller(tmp_path):
         "import numpy as np\n"
         "if __name__ == '__main__':\n"
         "    pool = BatchPool(2)\n"
-        "    jobs = [Job(np.array(DEFAULT_MORPHOLOGY), np.zeros(728), 'flat', k, {}, 5) for k in range(2)]\n"
+        "    jobs = [Job(np.array(DEFAULT_MORPHOLOGY), np.zeros(728), 'flat', k, max_steps=5) for k in range(2)]\n"
         "    pool.map(jobs)\n"
         "    print(*pool.pids(), flush=True)\n"
-        "    long = [Job(j.morphology, j.weights, j.terrain, j.seed, {}, 200) for j in jobs * 400]\n"
+        "    long = [Job(j.morphology, j.weights, j.terrain, j.seed, max_steps=200) for j in jobs * 400]\n"
         "    pool.map(long)  # ~15 s: killed while the workers simulate\n"
     )
     proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True, cwd=tmp_path)
@@ -570,7 +570,7 @@ def test_a_script_without_a_main_guard_is_told(tmp_path):
         "from coevo.evaluation.batch_pool import BatchPool\n"
         "from coevo.evaluation.contract import Job\n"
         "from coevo.morphology import DEFAULT_MORPHOLOGY\n"
-        "BatchPool(2).map([Job(np.array(DEFAULT_MORPHOLOGY), np.zeros(728), 'flat', k, {}, 5) for k in range(2)])\n"
+        "BatchPool(2).map([Job(np.array(DEFAULT_MORPHOLOGY), np.zeros(728), 'flat', k, max_steps=5) for k in range(2)])\n"
     )
     p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, cwd=tmp_path, timeout=300)
     assert p.returncode != 0

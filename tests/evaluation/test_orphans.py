@@ -19,7 +19,7 @@ START = {
     "process": (
         "import numpy as np\nfrom coevo.evaluation.contract import Job\nfrom coevo.evaluation.pool import LocalEvaluator\n"
         "from coevo.morphology import DEFAULT_MORPHOLOGY\n"
-        "jobs = [Job(DEFAULT_MORPHOLOGY, np.zeros(728), 'flat', k, {}, 1000) for k in range(40)]\n"
+        "jobs = [Job(DEFAULT_MORPHOLOGY, np.zeros(728), 'flat', k, max_steps=1000) for k in range(40)]\n"
         "LocalEvaluator(6).map(jobs)\n"
     ),
 }

@@ -65,7 +65,7 @@ def jobs_for_tests(n: int):
     from coevo.morphology import DEFAULT_MORPHOLOGY
 
     rng = np.random.default_rng(1)
-    return [Job(np.array(DEFAULT_MORPHOLOGY), rng.normal(0, 0.1, 728), "flat", k, {}, 10) for k in range(n)]
+    return [Job(np.array(DEFAULT_MORPHOLOGY), rng.normal(0, 0.1, 728), "flat", k, max_steps=10) for k in range(n)]
 
 
 # ---------------------------------------------------------------- tests

@@ -17,7 +17,7 @@ def test_uncompilable_body_scores_minus_inf_and_others_run(backend):
     thin = np.array(DEFAULT_MORPHOLOGY)
     thin[[0, 1]] = 1e-7  # MuJoCo: "fromto points too close" / mass below mjMINVAL
     w = np.random.default_rng(0).uniform(-0.1, 0.1, 728)
-    jobs = [Job(thin, w, "flat", 1, {}, 20), Job(np.array(DEFAULT_MORPHOLOGY), w, "flat", 1, {}, 20)]
+    jobs = [Job(thin, w, "flat", 1, max_steps=20), Job(np.array(DEFAULT_MORPHOLOGY), w, "flat", 1, max_steps=20)]
     with make_evaluator(backend, 2) as ev:  # the batch backend: each job on its own worker process
         bad, good = ev.map(jobs)
     assert bad.reason == INVALID_MODEL and bad.total_return == -np.inf and bad.steps == 0

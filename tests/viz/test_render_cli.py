@@ -23,7 +23,7 @@ def _episode_steps(run, terrain: str, seed: int) -> int:
     arch, _, run_dir = load_archive(run)
     e = arch.select("last")
     cfg = load_config(base=read_config_file(run_dir / "config.yaml"))
-    return rollout(e.morphology, e.weights, terrain, seed=seed, env_kwargs=cfg.env.env_kwargs(),
+    return rollout(e.morphology, e.weights, terrain, seed=seed, env_kwargs=cfg.env.settings(),
                    max_steps=cfg.validation_episode_steps).steps
 
 

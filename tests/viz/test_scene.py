@@ -99,7 +99,7 @@ def test_recorded_episode_is_the_rollout(tiny_run):
     arch, _, run_dir = load_archive(tiny_run)
     e = arch.select("last")
     cfg = load_config(base=read_config_file(run_dir / "config.yaml"))
-    kw = dict(seed=SEED, env_kwargs=cfg.env.env_kwargs(), max_steps=cfg.env.episode_steps)
+    kw = dict(seed=SEED, env_kwargs=cfg.env.settings(), max_steps=cfg.env.episode_steps)
     rec = record(e.morphology, e.weights, TERRAIN, **kw)
     ref = rollout(e.morphology, e.weights, TERRAIN, **kw)
     assert rec.total_return == ref.total_return  # bit for bit
