@@ -79,7 +79,7 @@ class Algorithm:
             self.handler.check_encoder(self.encoder)
         self.n_genes = N_PARAMS + int(self.encoder.n_genes)
         self.schedule = SCHEDULES.get(config.training.schedule)
-        self.env_kwargs = config.env.env_kwargs()
+        self.settings = config.env.settings()  # a Job's typed settings (AntSettings)
         self.episode_steps = config.env.episode_steps
         self.validation_steps = config.validation_episode_steps
         all_train = terrain_list(config.training.suite, config.training.terrains)
@@ -138,7 +138,7 @@ class Algorithm:
         jobs, where = [], []
         for j, (terrain, seed) in enumerate(terrain_seeds):
             for i in np.flatnonzero(simulate):
-                jobs.append(Job(morph[i], weights[i], terrain, seed, self.env_kwargs, steps))
+                jobs.append(Job(morph[i], weights[i], terrain, seed, self.settings, steps))
                 where.append((i, j))
         return Batch(jobs, where, (len(weights), len(terrain_seeds)))
 

@@ -16,11 +16,14 @@ from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic.fields import FieldInfo
 
 from coevo.ant_settings import AntSettings
 from coevo.constraints import CONSTRAINTS
 from coevo.encoders import ENCODERS
-from coevo.errors import ArgumentError
+from coevo.config_files import (  # noqa: F401  (re-exported: the loading half of the config)
+    ConfigArgumentError, ConfigError, key_path, apply_overrides, flat_keys, parse_value, read_config_file,
+)
 from coevo.morphology import MorphologyBounds
 from coevo.normalisation import ObsNormConfig
 from coevo.plugins import load_plugins
@@ -96,51 +99,44 @@ class GenomeConfig(_Model):
         return self
 
 
-_ANT_V5 = {k: f.default for k, f in AntSettings.model_fields.items()}
-"""Ant-v5's defaults (declared once, in ``coevo.ant_settings``), quoted beside the study's."""
+def _study(name: str, default: Any, *more: Any) -> Any:
+    """``AntSettings``' field ``name`` (its type, bounds and description, declared
+    there once) with the study's default, and ``more`` constraints (``Field``s)."""
+    ant_v5 = AntSettings.model_fields[name]
+    described = Field(description=f"{ant_v5.description} (Ant-v5: {ant_v5.default})")
+    return FieldInfo.merge_field_infos(ant_v5, described, *more, default=default)
 
 
-class EnvConfig(_Model):
-    """Episode settings, passed to ``coevo/TerrainAnt-v0`` as keywords.
+class EnvConfig(AntSettings):
+    """Episode settings: every ``AntSettings`` field (``coevo.ant_settings``) and
+    the episode length. ``settings()`` is what a ``Job`` carries.
 
-    The defaults are the study's (Triebold's reward: forward velocity − 0.5·Σa²,
-    no healthy bonus, no contact cost, no unhealthy termination; stall and flip
-    terminations on), not Ant-v5's.
+    The defaults are the study's where they differ from Ant-v5's (Triebold's reward:
+    forward velocity − 0.5·Σa², no healthy bonus, no contact cost, no unhealthy
+    termination; stall and flip terminations on). The observation stays the
+    controller's 27 numbers.
     """
 
+    model_config = ConfigDict(allow_inf_nan=False)  # frozen, no unknown keys: AntSettings'
+
+    ctrl_cost_weight: float = _study("ctrl_cost_weight", 0.5, Field(ge=0))
+    contact_cost_weight: float = _study("contact_cost_weight", 0.0, Field(ge=0))
+    healthy_reward: float = _study("healthy_reward", 0.0)
+    terminate_when_unhealthy: bool = _study("terminate_when_unhealthy", False)
+    stall_window: int | None = _study("stall_window", 300)
+    flip_threshold: float | None = _study("flip_threshold", -0.75)
     episode_steps: int = Field(1000, ge=1, description="Control steps per episode (0.05 s each).")
-    forward_reward_weight: float = Field(1.0, description="Weight of forward velocity (m/s) in the reward.")
-    ctrl_cost_weight: float = Field(0.5, ge=0, description="Weight of Σa² in the reward.")
-    contact_cost_weight: float = Field(
-        0.0, ge=0, description=f"Weight of the clipped Σcfrc_ext² (Ant-v5: {_ANT_V5['contact_cost_weight']:g})."
-    )
-    healthy_reward: float = Field(0.0, description=f"Reward per step while healthy (Ant-v5: {_ANT_V5['healthy_reward']:g}).")
-    terminate_when_unhealthy: bool = Field(False, description="End the episode when the torso leaves healthy_z_range.")
-    healthy_z_range: tuple[float, float] | None = Field(
-        None, description="Healthy torso height range, m; None: follows the morphology."
-    )
-    reset_noise_scale: float = Field(
-        _ANT_V5["reset_noise_scale"], ge=0, description="Ant-v5's reset noise on qpos (uniform) and qvel (normal)."
-    )
-    stall_window: int | None = Field(
-        300, ge=1, description="End the episode when x advanced less than stall_distance over this many control steps (None: off)."
-    )
-    stall_distance: float = Field(0.01, ge=0, description="Minimum forward progress over stall_window, m.")
-    flip_threshold: float | None = Field(
-        -0.75, ge=-1, le=1, description="End the episode when the torso up-axis z component drops below this (None: off)."
-    )
 
-    @field_validator("healthy_z_range")
+    @field_validator("include_cfrc_ext_in_observation", "exclude_current_positions_from_observation")
     @classmethod
-    def _range(cls, r: tuple[float, float] | None) -> tuple[float, float] | None:
-        if r is not None and not r[0] < r[1]:
-            raise ValueError("must be (low, high) with low < high, m")
-        return r
+    def _controller_observation(cls, value: bool, info: Any) -> bool:
+        if value != AntSettings.model_fields[info.field_name].default:
+            raise ValueError(f"must be {not value}: the controller takes the 27 default observations")
+        return value
 
-    def env_kwargs(self) -> dict[str, Any]:
-        """Keywords for ``gymnasium.make("coevo/TerrainAnt-v0", ...)`` (the episode
-        length is the caller's ``max_episode_steps``)."""
-        return self.model_dump(exclude={"episode_steps"})
+    def settings(self) -> AntSettings:
+        """The episodes' settings, typed and frozen (the episode length is the job's ``max_steps``)."""
+        return AntSettings(**{k: getattr(self, k) for k in AntSettings.model_fields})
 
 
 class PartitionConfig(_Model):
@@ -262,14 +258,6 @@ episodes (stall window 100), validation every 10 generations from the start on
 # --------------------------------------------------------------------------- loading
 
 
-class ConfigError(ValueError):
-    """A bad config value; ``str()`` is one line naming the field and what is allowed."""
-
-
-class ConfigArgumentError(ConfigError, ArgumentError):
-    """A bad config file or override, named as the argument it came in (``config``, ``set``)."""
-
-
 def format_validation_error(err: ValidationError) -> str:
     """One line per problem, the first one first: ``field.path: message (got value)``."""
     from coevo.config_checks import quoted
@@ -309,7 +297,7 @@ def _switch_kinds(data: dict[str, Any], before: dict[str, Any], overrides: list[
     came from the file (not from ``--set``) and that the new member does not have
     are dropped, so ``--set constraints.kind=repair`` on a penalty config means
     repair with its defaults. Options given with ``--set`` are kept (and checked)."""
-    set_keys = [_key_path(item.partition("=")[0]) for item in overrides]
+    set_keys = [key_path(item.partition("=")[0]) for item in overrides]
     for section, members in _STRATEGY_SECTIONS.items():
         if [section, "kind"] not in set_keys or not isinstance(data.get(section), dict):
             continue
@@ -320,108 +308,6 @@ def _switch_kinds(data: dict[str, Any], before: dict[str, Any], overrides: list[
         for key in list(data[section]):
             if key not in new.model_fields and key not in kept:
                 del data[section][key]
-
-
-def parse_value(text: str) -> Any:
-    """A ``--set`` value: TOML/JSON-ish literal (numbers, true/false, null, lists,
-    quoted strings), else the bare string."""
-    import json
-
-    t = text.strip()
-    low = t.lower()
-    if low in ("null", "none"):
-        return None
-    if low in ("true", "false"):
-        return low == "true"
-    try:
-        return json.loads(t)
-    except ValueError:
-        pass
-    try:
-        import tomllib
-
-        return tomllib.loads(f"v = {t}")["v"]
-    except Exception:
-        return t
-
-
-def flat_keys(doc: Any, prefix: str = "") -> dict[str, Any]:
-    """A nested config document (``model_dump``) as ``{"section.key": value}``, the
-    dotted keys ``--set`` takes."""
-    if isinstance(doc, dict):
-        out: dict[str, Any] = {}
-        for k, v in doc.items():
-            out.update(flat_keys(v, f"{prefix}{k}."))
-        return out
-    return {prefix[:-1]: doc}
-
-
-def _key_path(key: str) -> list[str]:
-    """``"a.b"`` of ``--set a.b=value`` as ``["a", "b"]`` (empty parts ignored)."""
-    return [p for p in key.strip().split(".") if p]
-
-
-def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
-    """Apply ``a.b=value`` overrides to a nested dict (in place, and returned)."""
-    for item in overrides:
-        if "=" not in item:
-            raise ConfigArgumentError("set", f"{item!r}: expected key=value, e.g. budget.generations=10")
-        key, _, value = item.partition("=")
-        parts = _key_path(key)
-        if not parts:
-            raise ConfigArgumentError("set", f"{item!r}: empty key")
-        node = data
-        for p in parts[:-1]:
-            child = node.get(p)
-            if not isinstance(child, dict):
-                child = {}
-                node[p] = child
-            node = child
-        node[parts[-1]] = parse_value(value)
-    return data
-
-
-def read_config_file(path: Path) -> dict[str, Any]:
-    """A TOML (``.toml``) or YAML (``.yaml``/``.yml``) file as a dict; a file larger
-    than `MAX_CONFIG_BYTES`, YAML keys given twice or an expansion beyond
-    `MAX_CONFIG_VALUES` values are refused (ConfigArgumentError, one line)."""
-    path = Path(path)
-    if path.is_dir():
-        raise ConfigArgumentError("config", f"{path}: a directory, not a config file")
-    if not path.is_file():
-        raise ConfigArgumentError("config", f"{path}: no such file")
-    from coevo.config_checks import MAX_CONFIG_BYTES, MAX_CONFIG_VALUES, count_values, yaml_loader
-
-    with open(path, "rb") as f:
-        raw = f.read(MAX_CONFIG_BYTES + 1)
-    if len(raw) > MAX_CONFIG_BYTES:
-        raise ConfigArgumentError("config", f"{path}: larger than {MAX_CONFIG_BYTES} bytes; not a config file")
-    try:
-        text = raw.decode("utf-8-sig")  # a UTF-8 byte-order mark is dropped
-    except UnicodeDecodeError:
-        raise ConfigArgumentError("config", f"{path}: not UTF-8 text (a binary or UTF-16 file?)") from None
-    try:
-        if path.suffix == ".toml":
-            import tomllib
-
-            data = tomllib.loads(text)
-        elif path.suffix in (".yaml", ".yml"):
-            import yaml
-
-            data = yaml.load(text, Loader=yaml_loader()) or {}  # noqa: S506 (a SafeLoader)
-        else:
-            raise ConfigArgumentError("config", f"{path}: expected a .toml, .yaml or .yml file")
-    except ConfigError:
-        raise
-    except Exception as exc:  # parser errors: one line
-        first = " ".join(str(exc).split())[:200] if str(exc).strip() else type(exc).__name__
-        raise ConfigArgumentError("config", f"{path}: cannot parse: {first}") from None
-    if not isinstance(data, dict):
-        raise ConfigArgumentError("config", f"{path}: the top level must be a table of keys")
-    if count_values(data, MAX_CONFIG_VALUES) > MAX_CONFIG_VALUES:
-        raise ConfigArgumentError("config", f"{path}: expands to more than {MAX_CONFIG_VALUES} values "
-                                  "(YAML aliases?); not a config file")
-    return data
 
 
 def load_config(
@@ -460,6 +346,16 @@ def load_config(
     except ValueError as exc:  # the checks' one line, naming the field
         raise ConfigError(str(exc)) from None
     return config
+
+
+def resolved(doc: dict[str, Any]) -> dict[str, Any]:
+    """A config document as this version dumps it (``model_dump``): a checkpoint's
+    from before a field was added gets that field's default, so a resume compares like
+    with like; a document that does not validate is returned as it is."""
+    try:
+        return RunConfig.model_validate(doc).model_dump(mode="json")
+    except ValidationError:
+        return doc
 
 
 def dump_config(config: RunConfig) -> str:
