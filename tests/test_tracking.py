@@ -132,3 +132,20 @@ def test_an_mlflow_run_id_file_that_is_a_link_is_not_followed(tmp_path: Path):
     assert "symbolic link" in p.stdout + p.stderr
     assert victim.read_text() == "keep\n"
     assert metrics(run)[-1]["generation"] == before + 1
+
+
+def test_each_tracker_gets_its_own_uri_and_a_spare_uri_is_refused(tmp_path: Path):
+    """``--track-uri`` pairs with ``--track`` in order; one more (or fewer) than the
+    trackers is one line, before anything starts (click would keep only the last)."""
+    pytest.importorskip("tensorboardX")
+    pytest.importorskip("mlflow")
+    cfg = write_tiny(tmp_path, generations=1)
+    p = coevo("train", "-c", str(cfg), "--out", str(tmp_path / "no"), "-q", "--track", "tensorboard",
+              "--track-uri", str(tmp_path / "a"), "--track-uri", str(tmp_path / "b"), check=False)
+    assert p.returncode != 0 and "--track-uri" in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
+    assert not (tmp_path / "no").exists()
+    tb, store, run = tmp_path / "tb", tmp_path / "store", tmp_path / "run"
+    coevo("train", "-c", str(cfg), "--out", str(run), "--workers", "1", "-q", "--track", "tensorboard",
+          "--track", "mlflow", "--track-uri", str(tb), "--track-uri", str(store))
+    assert any(f.name.startswith("events.out.tfevents") for f in tb.rglob("*"))
+    assert any(store.rglob("meta.yaml")) and not (run / "mlruns").exists() and not (run / "tensorboard").exists()

@@ -45,7 +45,7 @@ def train(
     seed: Optional[int] = typer.Option(None, "--seed", help="The run's seed (same as --set seed=S)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress display."),
     track: list[str] = typer.Option([], "--track", help="Also send each generation's metrics to a tracker: tensorboard, mlflow (repeatable)."),
-    track_uri: Optional[str] = typer.Option(None, "--track-uri", help="Where the tracker writes (tensorboard: a log directory; mlflow: a tracking URI); default: under the run."),
+    track_uri: list[str] = typer.Option([], "--track-uri", help="Where the tracker writes (tensorboard: a log directory; mlflow: a tracking URI); default: under the run. With several --track: one each, in the same order."),
     track_experiment: Optional[str] = typer.Option(None, "--track-experiment", help="mlflow: the experiment the run goes in (default coevo; a sweep's: the sweep's name)."),
 ) -> None:
     """Co-evolve body and brain; with no --config, the quickstart (about six minutes on 2 cores)."""
@@ -69,6 +69,9 @@ def train(
                 t.check()
         except TrackerUnavailable as exc:
             raise ValueError(f"--track: {exc}") from None
+        if track_uri and len(track_uri) != len(track):
+            raise ValueError(f"--track-uri: give none or one per --track, in the same order "
+                             f"(got {len(track_uri)} for {len(track)} tracker(s))")
     with user_errors():  # a bad --backend/--address: one line, before the config is read
         from coevo.evaluation.backends import BACKENDS
 
@@ -159,7 +162,7 @@ def _warn(message: str) -> None:
     print(f"warning: {message}", file=sys.stderr)
 
 
-def _start_tracking(types: list, trainer, uri: str | None, experiment: str | None = None):
+def _start_tracking(types: list, trainer, uris: list[str], experiment: str | None = None):
     """The run's trackers, started and fed on their own thread (``coevo.tracking.Tracking``),
     or None; one that cannot start or fails is a warning, never the run's end."""
     if not types:
@@ -170,7 +173,7 @@ def _start_tracking(types: list, trainer, uri: str | None, experiment: str | Non
 
     config = trainer.config.model_dump(mode="json")
     starters = []
-    for t in types:
+    for t, uri in zip(types, uris or [None] * len(types)):
         start = functools.partial(t, trainer.run_dir, config, first_generation=trainer.state.generation, uri=uri,
                                   experiment=experiment)
         start.name = t.__name__  # type: ignore[attr-defined]
