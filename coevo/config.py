@@ -154,14 +154,14 @@ class TrainingConfig(_Model):
 
     suite: str | None = Field("train", description="Built-in suite of training environments (train, test).")
     terrains: TerrainList | None = Field(
-        None, description="Explicit training terrains (spec strings); overrides suite."
+        None, description="Explicit training terrains (spec strings), instead of the default suite (a suite other than train with them is refused)."
     )
     schedule: SCHEDULES.literal() = Field(  # type: ignore[valid-type]
         "incremental", description="Which training environment each generation uses."
     )
     fixed_index: int = Field(0, ge=0, description="With schedule=fixed: the index of the one environment in E.")
     validation_suite: str | None = Field(None, description="Validation suite; None with validation_terrains None: V = E.")
-    validation_terrains: TerrainList | None = Field(None, description="Explicit validation terrains; overrides validation_suite.")
+    validation_terrains: TerrainList | None = Field(None, description="Explicit validation terrains, instead of validation_suite (both set is refused).")
     validate_from: int = Field(0, ge=0, description="First generation that validates (study: 2500 of 5000).")
     validate_every: int = Field(1, ge=1, description="Validate every n generations from validate_from.")
     validation_steps: int | None = Field(
@@ -196,6 +196,12 @@ class TrainingConfig(_Model):
     def _checks(self) -> "TrainingConfig":
         if self.suite is None and not self.terrains:
             raise ValueError("give a suite or a non-empty list of terrains")
+        default_suite = type(self).model_fields["suite"].default
+        if self.terrains is not None and self.suite not in (None, default_suite):
+            raise ValueError(f"suite {self.suite!r} and terrains are both set; terrains would replace the suite: set one")
+        if self.validation_terrains is not None and self.validation_suite is not None:
+            raise ValueError(f"validation_suite {self.validation_suite!r} and validation_terrains are both set; "
+                             "set one")
         if self.partition.enabled and self.schedule == "fixed":
             raise ValueError("partition.enabled does not go with schedule=fixed (a specialist has one environment)")
         if self.partition.enabled and (self.validation_suite or self.validation_terrains):

@@ -450,3 +450,20 @@ def test_compare_json_is_json_without_nan(finished):
     p = coevo("compare", str(finished), "--no-evaluate", "--json")
     doc = json.loads(p.stdout, parse_constant=no_constants)
     assert doc["runs"][0]["suites"]["test"]["mean"] is None
+
+
+@pytest.mark.parametrize("overrides, needle", [
+    (["training.suite=test", 'training.terrains=["flat"]'], "suite 'test' and terrains are both set"),
+    (["training.validation_suite=test", 'training.validation_terrains=["flat"]'], "validation_suite 'test' and"),
+    (['training.terrains=["flat"]'], None),  # the default suite with terrains: a saved config.yaml says both
+    (["training.suite=train", 'training.terrains=["flat"]'], None),
+])
+def test_a_suite_and_terrains_both_set_are_refused_not_ignored(overrides, needle):
+    from coevo.config import ConfigError, load_config
+
+    if needle is None:
+        assert load_config(None, overrides).training.terrains == ["flat"]
+        return
+    with pytest.raises(ConfigError) as exc:
+        load_config(None, overrides)
+    assert needle in str(exc.value)
