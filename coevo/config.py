@@ -341,12 +341,13 @@ def load_config(
         if isinstance(data.get(section), dict):
             data[section].setdefault("kind", default_kind[section])
     _switch_kinds(data, before, overrides)
-    from coevo.config_checks import bool_for_number, check_terrains
+    from coevo.config_checks import bool_for_number, check_encoder, check_terrains
 
     try:
         bool_for_number(data, RunConfig)
         config = RunConfig.model_validate(data)
         check_terrains(config.training)
+        check_encoder(config)
     except ValidationError as err:
         raise ConfigError(format_validation_error(err)) from None
     except ValueError as exc:  # the checks' one line, naming the field

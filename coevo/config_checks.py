@@ -152,3 +152,11 @@ def check_terrains(training: Any) -> None:
         except (ValueError, KeyError) as exc:
             msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
             raise ValueError(f"{where}: {' '.join(str(msg).split())[:300]}") from None
+
+
+def check_encoder(config: Any) -> None:
+    """The run's encoder builds with the run's morphology bounds (e.g. a ``fixed`` body
+    inside them): its ValueError, naming the field, comes before any run directory."""
+    from coevo.encoders import build_encoder
+
+    build_encoder(config.encoder, config.morphology.lower, config.morphology.upper)

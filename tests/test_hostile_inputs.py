@@ -467,3 +467,18 @@ def test_a_suite_and_terrains_both_set_are_refused_not_ignored(overrides, needle
     with pytest.raises(ConfigError) as exc:
         load_config(None, overrides)
     assert needle in str(exc.value)
+
+
+@pytest.mark.parametrize("handler", ["repair", "penalty"])
+def test_a_fixed_body_outside_the_bounds_is_refused_before_the_run(tmp_path, handler):
+    """Repair clipped it to another body (exit 0); a penalty rejected every individual
+    (exit 0, an empty archive). Now one line naming the value, and no run directory."""
+    from clihelpers import coevo
+
+    body = [0.28, 0.08, 0.57, 0.08] * 3 + [0.28, 0.08, 5.0, 0.08]
+    p = coevo("train", "--set", "encoder.kind=fixed", "--set", f"encoder.body={body}", "--set",
+              f"constraints.kind={handler}", "--set", "budget.generations=1", "--out", str(tmp_path / "run"),
+              check=False)
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
+    assert "encoder.body: value 14 (back_right_lower_length) = 5 m is outside" in p.stderr
+    assert not (tmp_path / "run").exists()

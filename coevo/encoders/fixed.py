@@ -4,8 +4,9 @@ The controller-only baseline. The body is Gymnasium's Ant (upper length 0.2·√
 upper width 0.08, lower length 0.4·√2, lower width 0.08 for each leg, metres) or
 the 16 values given in the config. ``encode`` returns zero genes (shape ``(n, 0)``):
 it is trivially "invertible", so ``repair`` with ``write_back`` accepts it, but
-``decode(encode(m))`` is the fixed body, not ``m``. The fixed body is not checked
-against the bounds: the constraint handler treats it like any other body.
+``decode(encode(m))`` is the fixed body, not ``m``. A body outside the morphology
+bounds is refused (repair would clip it to another body; a penalty would reject
+every individual).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from coevo.encoders.base import DEFAULT_ANT_BODY, N_MORPH, Encoder
+from coevo.morphology import PARAM_NAMES
 
 
 class FixedConfig(BaseModel):
@@ -53,6 +55,13 @@ class FixedEncoder(Encoder):
         super().__init__(config, lower, upper)
         body = DEFAULT_ANT_BODY if self.config.body is None else self.config.body
         self.body = np.array(body, dtype=np.float64)
+        outside = np.flatnonzero((self.body < self.lower) | (self.body > self.upper))
+        if outside.size:  # repair would clip it to another body, a penalty would reject every individual
+            k = int(outside[0])
+            raise ValueError(
+                f"encoder.body: value {k} ({PARAM_NAMES[k]}) = {self.body[k]:g} m is outside the morphology "
+                f"bounds [{self.lower[k]:g}, {self.upper[k]:g}] m ({outside.size} value(s) outside)"
+            )
         self.body.flags.writeable = False
 
     @property
