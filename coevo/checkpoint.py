@@ -62,7 +62,7 @@ the entries). Checkpoints of every coevo version hold both."""
 class Checkpoint:
     """What a checkpoint holds, read back (`read_checkpoint`)."""
 
-    config: dict[str, Any] | None  # the run's config as JSON (None: written before configs were kept)
+    config: dict[str, Any]  # the run's config as JSON (what a resume is checked against)
     trainer: dict[str, Any]  # TrainerState's fields (ARCHIVE_COUNTERS are read into archive)
     optimizer: dict[str, Any]  # the optimizer's state_dict
     archive: Archive
@@ -101,7 +101,7 @@ def read_checkpoint(path: Path) -> Checkpoint:
         raise ValueError(f"{path}: cannot read the checkpoint ({type(exc).__name__}); the file is cut or corrupt") from None
     if not isinstance(doc, dict) or not isinstance(doc.get("optimizer"), dict):
         raise ValueError(f"{path}: state_json: 'optimizer' must be an object of the optimizer's scalars")
-    if doc.get("config") is not None and not isinstance(doc["config"], dict):
+    if not isinstance(doc.get("config"), dict):  # without it a resume could not check it continues the same run
         raise ValueError(f"{path}: state_json: 'config' must be the run's config (an object)")
     trainer = check_trainer_state(doc.get("trainer"), path)
     opt = dict(doc["optimizer"])
@@ -113,7 +113,7 @@ def read_checkpoint(path: Path) -> Checkpoint:
     trainer = dict(trainer)
     arch.since_improvement = trainer.pop("since_improvement", 0)
     trainer.pop("best_g", None)  # the phase's last entry's score: the archive holds it
-    return Checkpoint(doc.get("config"), trainer, opt, arch)
+    return Checkpoint(doc["config"], trainer, opt, arch)
 
 
 MAX_COUNT = 10**15

@@ -239,8 +239,7 @@ class Trainer:
         if not (run_dir / CHECKPOINT_FILE).is_file():
             raise FileNotFoundError(f"{run_dir}: no {CHECKPOINT_FILE}, nothing to resume (nothing was changed)")
         ck = read_checkpoint(run_dir / CHECKPOINT_FILE)
-        if ck.config is not None:
-            check_resumable(ck.config, config.model_dump(mode="json"), CONFIG_FILE)
+        check_resumable(ck.config, config.model_dump(mode="json"), CONFIG_FILE)
         trainer = cls(config, run_dir, workers=workers, evaluator=evaluator)
         trainer.algorithm.restore(ck, run_dir / CHECKPOINT_FILE)
         # metrics past the checkpoint belong to generations that will be re-run

@@ -195,6 +195,7 @@ def _set(doc, key, value):
     (lambda d: _set(d, "train_envs", "flat"), "trainer.train_envs: must be a list"),
     (lambda d: _set(d, "wall_s", float("nan")), "trainer.wall_s"),
     (lambda d: {**d, "optimizer": []}, "'optimizer' must be an object"),
+    (lambda d: {**d, "config": None}, "'config' must be the run's config"),  # it skipped the resume check
     (lambda d: {**d, "archive": {**d["archive"], "entries": [{"index": 1e400}]}}, "the archive is corrupt"),
 ])
 def test_a_corrupt_checkpoint_document_is_one_line_naming_the_file(run_copy, edit, needle):
