@@ -26,8 +26,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bodies", type=int, default=20)
     args = ap.parse_args()
-    from coevo import morphology as M
-    from coevo import physics
+    from coevo.body import morphology as M
+    from coevo.body import physics
     from coevo.terrains import get_suite, make_terrain
     from coevo.terrains.common import NCOL, NROW, SIZE_X, SIZE_Y
 

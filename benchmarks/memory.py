@@ -22,9 +22,9 @@ import time
 import numpy as np
 import psutil
 
-from coevo import controller
-from coevo import morphology as M
-from coevo.ant_settings import AntSettings
+from coevo.body import controller
+from coevo.body import morphology as M
+from coevo.body.ant_settings import AntSettings
 from coevo.evaluation.batch_pool import BatchPool
 from coevo.evaluation.contract import Job
 

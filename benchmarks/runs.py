@@ -116,7 +116,7 @@ def phases(args) -> None:
     """One in-process run per setting and worker count, its time split by where it goes."""
     from coevo.config import load_config, read_config_file
     from coevo.evaluation.backends import BACKENDS
-    from coevo.trainer import Trainer
+    from coevo.run.trainer import Trainer
     from throughput import cpu_seconds  # benchmarks/throughput.py: this script's folder is on the path
 
     print(f"\n### Where a run's time goes ({args.backend} backend)\n")

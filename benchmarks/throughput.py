@@ -65,8 +65,8 @@ import mujoco
 import numpy as np
 from gymnasium.utils import seeding
 
-from coevo import ant_model, controller, physics
-from coevo import morphology as M
+from coevo.body import ant_model, controller, physics
+from coevo.body import morphology as M
 from coevo.evaluation.batch import BatchEvaluator
 from coevo.evaluation.contract import usable_cpus
 from coevo.evaluation.batch_pool import BatchPool

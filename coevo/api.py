@@ -48,10 +48,11 @@ def train(
     """
     from coevo.config import RunConfig, load_config
     from coevo.evaluation.backends import make_evaluator
-    from coevo.morphology import check_smallest_body_builds
+    from coevo.body.ant_model import check_smallest_body_builds
     from coevo.plugins import load_plugins
-    from coevo.rundir import RunLock, check_new_run_dir, record_provenance
-    from coevo.trainer import Trainer
+    from coevo.run.provenance import record_provenance
+    from coevo.run.rundir import RunLock, check_new_run_dir
+    from coevo.run.trainer import Trainer
 
     load_plugins()
     if isinstance(config, RunConfig):

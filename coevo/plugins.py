@@ -11,10 +11,11 @@ families' registries (``TERRAINS``, ``ENCODERS``, ``CONSTRAINTS``, ``OPTIMIZERS`
 ``SCHEDULES``), exactly as coevo's own packages register theirs. coevo calls it before
 it parses a config: in the CLI's commands, in every worker process of every backend
 and in the library's entry points (``coevo.train``, ``coevo.load_walker``, ``Trainer``
-via ``coevo.rundir``). A module that fails to import is a `PluginError`, one line
+via ``coevo.run.load``). A module that fails to import is a `PluginError`, one line
 naming the plugin. A run directory records the plugins it was made with
-(``provenance.json``); `check_run_plugins` refuses, in one line, a run whose plugin
-is not installed.
+(``provenance.json``); ``coevo.run.provenance.check_run_plugins`` refuses, in one
+line, a run whose plugin is not installed. This module imports no other part of
+coevo (the registries import it, to load the plugins for a name they do not hold).
 """
 
 from __future__ import annotations
@@ -98,60 +99,3 @@ def missing(records: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     return list(out.values())
 
 
-def check_run_plugins(run_dir: Any, what: str = "") -> None:
-    """Load the plugins, then refuse (`PluginError`, one line) a run directory made
-    with a plugin that is not installed; ``what`` starts the message."""
-    from coevo.rundir import read_provenance
-
-    load_plugins()
-    gone = missing(read_provenance(run_dir))
-    if gone:
-        p = gone[0]
-        pkg = p.get("package")
-        more = f" (and {len(gone) - 1} more)" if len(gone) > 1 else ""
-        raise PluginError(
-            f"{what + ' ' if what else ''}{run_dir}: made with plugin {p.get('name')} "
-            f"({'package ' + str(pkg) + ' ' + str(p.get('version')) if pkg else 'module ' + str(p.get('module'))})"
-            f", which is not installed{more}" + (f": pip install {pkg}" if pkg else "")
-        )
-
-
-def of_config(doc: dict[str, Any]) -> list[Plugin]:
-    """The installed plugins that own a member a run config names (``doc``: the
-    config as a mapping, e.g. ``config.yaml``): its optimizer, encoder, constraint
-    handler, schedule, and the kinds of its training and validation terrains and
-    suites. Names no registry holds are left out (validation reports them)."""
-    from coevo.constraints import CONSTRAINTS
-    from coevo.encoders import ENCODERS
-    from coevo.registry import UnknownNameError
-    from coevo.schedules import SCHEDULES
-    from coevo.strategies import OPTIMIZERS
-    from coevo.terrains import SUITES, TERRAINS
-
-    def section(name: str) -> dict[str, Any]:
-        value = doc.get(name)
-        return value if isinstance(value, dict) else {}
-
-    training = section("training")
-    named = [(OPTIMIZERS, section("optimizer").get("kind")), (ENCODERS, section("encoder").get("kind")),
-             (CONSTRAINTS, section("constraints").get("kind")), (SCHEDULES, training.get("schedule"))]
-    for key in ("suite", "validation_suite"):
-        named.append((SUITES, training.get(key)))
-        if isinstance(training.get(key), str) and training[key] in SUITES:
-            named += [(TERRAINS, c.kind) for c in SUITES.get(training[key])]
-    for key in ("terrains", "validation_terrains"):
-        for spec in training.get(key) or []:
-            named.append((TERRAINS, spec.split(":")[0].strip() if isinstance(spec, str) else None))
-    plugins = installed()
-    out: dict[str, Plugin] = {}
-    for registry, name in named:
-        if not isinstance(name, str):
-            continue
-        try:
-            module = registry.entry(name).module
-        except UnknownNameError:
-            continue
-        p = plugin_of(module, plugins)
-        if p is not None:
-            out.setdefault(p.name, p)
-    return [out[k] for k in sorted(out)]

@@ -15,7 +15,7 @@ backend reproduces bit for bit: the same distance, steps, end reason and score.
 controller, for a loop of one's own (``docs/api.md``).
 
 The weights an archive entry holds have the observation normalisation it ran with
-folded in (``coevo.normalisation.fold``), so `act` takes the environment's raw
+folded in (``coevo.run.normalisation.fold``), so `act` takes the environment's raw
 observations; ``obs_mean`` and ``obs_std`` are kept for reference.
 """
 
@@ -52,7 +52,7 @@ class Walker:
 
     Attributes:
         morphology: ``(16,)`` leg parameters in ``param_names`` order, m (as simulated).
-        weights: ``(728,)`` controller parameters (``coevo.controller`` layout), the
+        weights: ``(728,)`` controller parameters (``coevo.body.controller`` layout), the
             observation normalisation folded in.
         obs_mean, obs_std: ``(27,)`` each, the normalisation it ran with (None: off).
         settings: the run's reward and termination settings (``config.env.settings()``;
@@ -68,7 +68,7 @@ class Walker:
     param_names: tuple[str, ...]
     obs_mean: np.ndarray | None
     obs_std: np.ndarray | None
-    settings: Any  # coevo.ant_settings.AntSettings
+    settings: Any  # coevo.body.ant_settings.AntSettings
     steps: int
     seed: int
     penalty: float
@@ -90,13 +90,13 @@ class Walker:
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         """The controller's action ``(8,)`` in [-1, 1] for one raw observation ``(27,)``."""
-        from coevo import controller
+        from coevo.body import controller
 
         return controller.forward_unpacked(self._brain, np.asarray(obs, dtype=np.float64)[None])[0]
 
     @property
     def _brain(self):
-        from coevo import controller
+        from coevo.body import controller
 
         return controller.unpack(self.weights)
 
@@ -142,7 +142,7 @@ def load_walker(path: str | Path, entry: str | int = "last") -> Walker:
     Raises ValueError (one line) for a path that is not a run, an empty archive or a
     bad entry, and when the run needs a plugin that is not installed."""
     from coevo.evaluation.cache import episode_seeds
-    from coevo.rundir import load_run
+    from coevo.run.load import load_run
 
     run = load_run(Path(path), entry, what="path")
     e, cfg = run.entry, run.config

@@ -10,8 +10,8 @@ import math
 import numpy as np
 import pytest
 
-from coevo.archive import Archive, ArchiveEntry, archive_files
-from coevo.morphology import PARAM_NAMES
+from coevo.run.archive import Archive, ArchiveEntry, archive_files
+from coevo.body.morphology import PARAM_NAMES
 
 
 def entry(score: float, phase: int = 0, generation: int = 0) -> ArchiveEntry:

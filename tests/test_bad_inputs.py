@@ -208,7 +208,7 @@ def test_mujoco_writes_no_log_into_the_working_directory(tmp_path: Path):
     import subprocess
     import sys
 
-    code = ("import coevo.physics, mujoco\n"
+    code = ("import coevo.body.physics, mujoco\n"
             "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><body><freejoint/><geom size=\".1\"/>"
             "</body></worldbody></mujoco>')\n"
             "d = mujoco.MjData(m); d.qvel[:] = 1e200; mujoco.mj_step(m, d)\n"

@@ -1,12 +1,12 @@
-"""What ends a run (``coevo.budget``): each limit, their order, a recorded finish
+"""What ends a run (``coevo.run.budget``): each limit, their order, a recorded finish
 after an extension, and the progress fraction."""
 
 from __future__ import annotations
 
 import pytest
 
-from coevo.budget import LIMITS, exhausted, exhausted_unfinished, fraction_done
-from coevo.checkpoint import TrainerState
+from coevo.run.budget import LIMITS, exhausted, exhausted_unfinished, fraction_done
+from coevo.run.checkpoint import TrainerState
 from coevo.config import BudgetConfig
 
 NONE = dict(generations=None, evaluations=None, env_steps=None, wall_time_s=None)

@@ -1,4 +1,4 @@
-"""The checkpoint (``coevo.checkpoint``): what it holds, read back into a fresh
+"""The checkpoint (``coevo.run.checkpoint``): what it holds, read back into a fresh
 algorithm; the archive's counters in the trainer document; what it refuses."""
 
 from __future__ import annotations
@@ -10,9 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coevo.algorithm import Algorithm
-from coevo.archive import ArchiveEntry, atomic_write_bytes, npz_bytes
-from coevo.checkpoint import ARCHIVE_COUNTERS, TrainerState, check_resumable, read_checkpoint, records_before
+from coevo.run.algorithm import Algorithm
+from coevo.files import atomic_write_bytes
+from coevo.run.archive import ArchiveEntry, npz_bytes
+from coevo.run.checkpoint import ARCHIVE_COUNTERS, TrainerState, check_resumable, read_checkpoint, records_before
 from coevo.config import ConfigError, load_config
 
 BASE = {"seed": 11, "budget": {"generations": 4}, "optimizer": {"kind": "snes", "sigma0": 0.05, "popsize": 4},

@@ -81,8 +81,8 @@ def test_evaluate_reports_distances_and_replays_for_other_lengths(tiny_run: Path
     """Distance walked per episode and in the summary; --steps replays a longer episode
     (the run's are 25 steps), whose first 25 steps are the run's episode."""
     from coevo.evaluation.rollout import rollout
-    from coevo.rundir import load_run
-    from coevo.seeding import child_seed, int_seed
+    from coevo.run.load import load_run
+    from coevo.run.seeding import child_seed, int_seed
 
     args = ("evaluate", "--archive", str(tiny_run), "--terrain", "flat", "--json")
     short = json.loads(coevo(*args).stdout)
@@ -125,8 +125,8 @@ def test_evaluate_gives_the_reference_episodes_whatever_the_threads(tiny_run: Pa
     """coevo evaluate runs on the batched evaluator: its returns are the Gymnasium
     environment's (rollout) for the entry, seeds and settings, with 1 or 2 threads."""
     from coevo.evaluation.rollout import rollout
-    from coevo.rundir import load_run
-    from coevo.seeding import child_seed, int_seed
+    from coevo.run.load import load_run
+    from coevo.run.seeding import child_seed, int_seed
 
     args = ("evaluate", "--archive", str(tiny_run), "--terrain", "rough:block_size=2,floor_height=0.3",
             "--episodes", "2", "--json")
@@ -290,7 +290,7 @@ def test_progress_line_fits_the_terminal(tmp_path: Path, columns: int):
 def test_list_strategies_lists_every_registered_name():
     from coevo.constraints import CONSTRAINTS
     from coevo.encoders import ENCODERS
-    from coevo.schedules import SCHEDULES
+    from coevo.run.schedules import SCHEDULES
     from coevo.strategies import OPTIMIZERS
     from coevo.terrains import SUITES, TERRAINS
 
@@ -318,7 +318,7 @@ def test_examples_load_and_validate(path: Path):
 
 @pytest.mark.parametrize("path", SWEEPS, ids=[p.stem for p in SWEEPS])
 def test_example_sweeps_plan(path: Path):
-    from coevo.sweep import load_sweep, plan
+    from coevo.run.sweep import load_sweep, plan
 
     spec, base = load_sweep(path)
     points = plan(spec, base)  # every arm's config validated

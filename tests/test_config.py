@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from coevo.ant_settings import AntSettings
+from coevo.body.ant_settings import AntSettings
 from coevo.config import ConfigError, load_config, resolved
 
 ROOT = Path(__file__).parent.parent

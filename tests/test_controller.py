@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from coevo import controller as C
+from coevo.body import controller as C
 
 
 def _reference(params: np.ndarray, obs: np.ndarray) -> np.ndarray:

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import coevo  # noqa: F401  (registers the environment)
-from coevo import morphology as M
-from coevo import ant_model, physics, reward
+from coevo.body import morphology as M
+from coevo.body import ant_model, physics, reward
 from coevo.envs.terrain_ant import TerrainAntEnv, episode_reason
 from coevo.terrains.base import TerrainData
 

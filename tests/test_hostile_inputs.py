@@ -13,8 +13,9 @@ import pytest
 
 from tests.clihelpers import coevo, metrics, write_tiny
 
-from coevo.rundir import LinkRefused, RunLock, _temp_file, append_line, clean_stale_temp_files
-from coevo.sweep import read_plan
+from coevo.files import LinkRefused, append_line
+from coevo.run.rundir import RunLock, _temp_file, clean_stale_temp_files
+from coevo.run.sweep import read_plan
 
 pytestmark = pytest.mark.slow  # real coevo commands (the quick subset: pytest -m "not slow")
 
@@ -198,7 +199,7 @@ def _set(doc, key, value):
     (lambda d: {**d, "archive": {**d["archive"], "entries": [{"index": 1e400}]}}, "the archive is corrupt"),
 ])
 def test_a_corrupt_checkpoint_document_is_one_line_naming_the_file(run_copy, edit, needle):
-    from coevo.checkpoint import read_checkpoint
+    from coevo.run.checkpoint import read_checkpoint
 
     path = _edit_checkpoint(run_copy, doc_edit=edit)
     with pytest.raises(ValueError, match="checkpoint.npz") as exc:
@@ -212,7 +213,7 @@ def test_a_corrupt_checkpoint_document_is_one_line_naming_the_file(run_copy, edi
     ("opt.mean", lambda a: a * float("inf"), "non-finite"),
 ])
 def test_a_corrupt_optimizer_state_is_one_line_naming_the_file(run_copy, key, value, needle):
-    from coevo.checkpoint import read_checkpoint, restore_optimizer
+    from coevo.run.checkpoint import read_checkpoint, restore_optimizer
 
     def edit(arrays):
         arrays[key] = value(arrays[key])
@@ -227,7 +228,7 @@ def test_a_corrupt_optimizer_state_is_one_line_naming_the_file(run_copy, key, va
 
 
 def test_a_checkpoint_claiming_a_huge_generation_costs_no_memory(run_copy):
-    from coevo.checkpoint import records_before
+    from coevo.run.checkpoint import records_before
 
     keep, note = records_before(run_copy / "metrics.jsonl", 10**15)
     assert len(keep) == 2 and "records of 999999999999998 generation(s)" in note and "generation 2" in note
@@ -434,7 +435,7 @@ def test_workers_that_keep_dying_end_a_command_in_one_line(capsys):
 
 def test_an_empty_saved_config_or_validation_list_is_refused(run_copy):
     from coevo.config import ConfigError, load_config
-    from coevo.rundir import load_run_config
+    from coevo.run.load import load_run_config
 
     with pytest.raises(ConfigError, match="validation_terrains: an empty list"):
         load_config(None, ["training.validation_terrains=[]"])

@@ -11,13 +11,13 @@ import gymnasium
 import numpy as np
 import pytest
 
-from coevo import controller
+from coevo.body import controller
 from coevo.config import load_config
 from coevo.evaluation.rollout import rollout
 from coevo.evaluation.suite import score_entry
-from coevo.morphology import DEFAULT_MORPHOLOGY
-from coevo.normalisation import ObsStats, fold
-from coevo.trainer import Trainer
+from coevo.body.morphology import DEFAULT_MORPHOLOGY
+from coevo.run.normalisation import ObsStats, fold
+from coevo.run.trainer import Trainer
 
 BASE = {
     "seed": 2,

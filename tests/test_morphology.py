@@ -8,8 +8,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from coevo import morphology as M
-from coevo import physics
+from coevo.body import morphology as M
+from coevo.body import physics
 
 
 def test_names_order_and_defaults():

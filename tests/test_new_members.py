@@ -21,7 +21,7 @@ from coevo.constraints import CONSTRAINTS
 from coevo.constraints.repair import RepairConfig, RepairHandler
 from coevo.encoders import ENCODERS
 from coevo.encoders.direct import DirectConfig, DirectEncoder
-from coevo.schedules import SCHEDULES
+from coevo.run.schedules import SCHEDULES
 from coevo.strategies import OPTIMIZERS
 from coevo.strategies.snes import SNES, SNESConfig
 from coevo.terrains import TERRAINS
@@ -81,7 +81,7 @@ RUN = '''
 import json, sys
 import toys  # noqa: F401  (registers the toy members)
 from coevo.config import load_config
-from coevo.trainer import Trainer
+from coevo.run.trainer import Trainer
 
 cfg = load_config(overrides=[
     "optimizer.kind=toyopt", "optimizer.sigma0=0.05", "encoder.kind=toyenc", "constraints.kind=toycon",

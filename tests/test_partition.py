@@ -1,4 +1,4 @@
-"""Partitioning (``coevo.partition``): when it is time, what the generalist takes,
+"""Partitioning (``coevo.run.partition``): when it is time, what the generalist takes,
 and how the trainer's state moves on."""
 
 from __future__ import annotations
@@ -9,11 +9,11 @@ import math
 import numpy as np
 import pytest
 
-from coevo.archive import Archive, ArchiveEntry
-from coevo.checkpoint import TrainerState
+from coevo.run.archive import Archive, ArchiveEntry
+from coevo.run.checkpoint import TrainerState
 from coevo.config import PartitionConfig
-from coevo.morphology import PARAM_NAMES
-from coevo.partition import advance, choose
+from coevo.body.morphology import PARAM_NAMES
+from coevo.run.partition import advance, choose
 
 ON = PartitionConfig(enabled=True, patience=3)
 

@@ -17,7 +17,7 @@ import pytest
 
 from coevo.config import load_config
 from coevo.evaluation.backends import make_evaluator
-from coevo.trainer import Trainer
+from coevo.run.trainer import Trainer
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDY = ROOT / "examples" / "study.toml"

@@ -1,5 +1,5 @@
 """``Trainer.run`` overlaps each generation's validation with the next generation's
-training (``coevo.trainer``): its files must be bit for bit those of ``Trainer.step``
+training (``coevo.run.trainer``): its files must be bit for bit those of ``Trainer.step``
 one generation after the other, including where the overlapped generation is dropped
 (partitioning, a budget reached by the validation's steps)."""
 
@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coevo.checkpoint import read_checkpoint
+from coevo.run.checkpoint import read_checkpoint
 from coevo.config import load_config
 from coevo.evaluation.backends import make_evaluator
-from coevo.trainer import Trainer
+from coevo.run.trainer import Trainer
 
 pytestmark = pytest.mark.slow  # whole runs compared bit for bit (the quick subset: pytest -m "not slow")
 

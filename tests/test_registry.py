@@ -65,7 +65,7 @@ def test_a_member_without_a_config_is_built_by_its_name():
 def test_every_family_builds_the_same_way():
     from coevo.constraints import CONSTRAINTS, RepairHandler
     from coevo.encoders import ENCODERS, DirectEncoder
-    from coevo.schedules import SCHEDULES, incremental
+    from coevo.run.schedules import SCHEDULES, incremental
     from coevo.strategies import OPTIMIZERS, SNES
     from coevo.terrains import TERRAINS, TerrainData
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import coevo  # noqa: F401
-from coevo import controller as C
-from coevo import morphology as M
+from coevo.body import controller as C
+from coevo.body import morphology as M
 from coevo.evaluation.contract import EpisodeResult
 from coevo.evaluation.rollout import rollout
 

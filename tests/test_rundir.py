@@ -15,14 +15,12 @@ from pathlib import Path
 import pytest
 
 from clihelpers import coevo, metrics, write_tiny
-from coevo.rundir import (
-    BIT_PACKAGES, RunLock, RunLocked, check_new_run_dir, clean_stale_temp_files, read_provenance,
-    record_provenance, version_changes,
-)
+from coevo.run.provenance import BIT_PACKAGES, read_provenance, record_provenance, version_changes
+from coevo.run.rundir import RunLock, RunLocked, check_new_run_dir, clean_stale_temp_files
 
 pytestmark = pytest.mark.slow  # real coevo commands on run directories (the quick subset: pytest -m "not slow")
 
-HOLD = "import sys, time; from coevo.rundir import RunLock; l = RunLock(sys.argv[1]).acquire(); print('held', flush=True); time.sleep(60)"
+HOLD = "import sys, time; from coevo.run.rundir import RunLock; l = RunLock(sys.argv[1]).acquire(); print('held', flush=True); time.sleep(60)"
 
 
 def test_the_lock_is_exclusive_across_processes_and_dies_with_its_holder(tmp_path: Path):

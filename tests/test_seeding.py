@@ -1,4 +1,4 @@
-"""One seed drives everything (``coevo.seeding``): children addressable as
+"""One seed drives everything (``coevo.run.seeding``): children addressable as
 ``SeedSequence.spawn`` hands them out, distinct per component, and the ones the
 algorithm uses where the docs say."""
 
@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from coevo.algorithm import Algorithm
+from coevo.run.algorithm import Algorithm
 from coevo.config import load_config
-from coevo.seeding import EPISODES, EVALUATION, INIT, OPTIMIZER, SCHEDULE, VALIDATION, child_seed, int_seed
+from coevo.run.seeding import EPISODES, EVALUATION, INIT, OPTIMIZER, SCHEDULE, VALIDATION, child_seed, int_seed
 
 BASE = {"seed": 21, "budget": {"generations": 3}, "optimizer": {"kind": "snes", "popsize": 4},
         "training": {"terrains": ["flat", "hills:floor_height=2,scale=10", "rough:block_size=3,floor_height=0.2"],

@@ -13,7 +13,7 @@ from coevo.config import load_config
 from coevo.constraints import CONSTRAINTS
 from coevo.encoders import ENCODERS
 from coevo.strategies import OPTIMIZERS
-from coevo.trainer import Trainer
+from coevo.run.trainer import Trainer
 
 BASE = {
     "seed": 1,
@@ -53,7 +53,7 @@ def test_every_combination_runs_two_generations(tmp_path: Path, encoder: str, ha
         e = tr.archive.entries[-1]
         assert e.genome.shape == (728 + n_morph,)
         if encoder == "fixed":  # the body never changes
-            from coevo.morphology import DEFAULT_MORPHOLOGY
+            from coevo.body.morphology import DEFAULT_MORPHOLOGY
 
             assert np.array_equal(e.morphology, DEFAULT_MORPHOLOGY)
         if handler == "repair":  # the simulator only ever saw in-bounds bodies
@@ -111,9 +111,9 @@ def test_validating_the_centre_scores_the_search_distributions_mean(tmp_path: Pa
     mean after its update, run with the generation's observation statistics: the search is
     the same as the study's (best), each entry is that mean (its body repaired) and replays
     its stored scores."""
-    from coevo.controller import N_PARAMS
+    from coevo.body.controller import N_PARAMS
     from coevo.evaluation.suite import score_entry
-    from coevo.normalisation import fold
+    from coevo.run.normalisation import fold
 
     steps = ("budget.generations=10", "optimizer.kind=snes", "optimizer.mirrored=true", "obs_norm.enabled=true",
              "constraints.kind=repair")

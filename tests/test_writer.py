@@ -1,4 +1,4 @@
-"""``coevo.writer.Writer``: run files written on one thread, in order, errors not lost."""
+"""``coevo.run.writer.Writer``: run files written on one thread, in order, errors not lost."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from coevo.rundir import append_line
-from coevo.writer import Writer
+from coevo.files import append_line
+from coevo.run.writer import Writer
 
 
 def test_writes_happen_in_order_off_the_calling_thread(tmp_path: Path):

@@ -19,12 +19,14 @@ def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, 
     """One run's row: the generalist's scores per suite (evaluated once, cached in the
     run directory as ``evaluation-<suite>.json``) and what the run spent."""
     from coevo.evaluation.suite import TerrainScore, summarise
-    from coevo.rundir import METRICS_FILE, load_run
+    from coevo.run.load import load_run
+    from coevo.run.rundir import METRICS_FILE
     from coevo.evaluation.cache import episode_seeds, evaluate_terrains, suite_terrains
 
     run = load_run(run_dir, entry)
     arch, chosen, rdir, cfg = run.archive, run.entry, run.run_dir, run.config
-    from coevo.rundir import read_metrics, read_provenance
+    from coevo.run.provenance import read_provenance
+    from coevo.run.rundir import read_metrics
 
     spent = {"generations": 0, "evaluations": 0, "env_steps": 0}
     records = read_metrics(rdir) if (rdir / METRICS_FILE).is_file() else []  # a cut last line is skipped
@@ -150,8 +152,8 @@ def _json_safe(value):
 
 def _expand_sweeps(paths: list[Path]) -> list[tuple[Path, str | None]]:
     """Each path as given, or a sweep directory's runs that exist, with their arm."""
-    from coevo.rundir import CONFIG_FILE
-    from coevo.sweep import read_plan
+    from coevo.run.rundir import CONFIG_FILE
+    from coevo.run.sweep import read_plan
 
     out: list[tuple[Path, str | None]] = []
     for p in paths:

@@ -40,7 +40,7 @@ def evaluate(
         from coevo.evaluation.cache import episode_seeds
         from coevo.evaluation.suite import score_entry, summarise
         from coevo.terrains import SUITES, canonical_spec, get_suite
-        from coevo.rundir import load_run
+        from coevo.run.load import load_run
         from coevo.terrains import terrain_list
 
         run = load_run(archive, entry, what="--archive")
@@ -72,7 +72,7 @@ def evaluate(
         finally:
             ev.close()
     summary = {g: summarise(r) for g, r in results.items()}
-    from coevo.rundir import read_provenance
+    from coevo.run.provenance import read_provenance
 
     with user_errors():  # a provenance.json that is not records: one line
         made = read_provenance(run.run_dir)

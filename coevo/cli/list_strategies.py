@@ -16,7 +16,7 @@ def families() -> dict[str, list[tuple[str, str, str]]]:
     from coevo.constraints import CONSTRAINTS
     from coevo.encoders import ENCODERS
     from coevo.plugins import load_plugins, plugin_of
-    from coevo.schedules import SCHEDULES
+    from coevo.run.schedules import SCHEDULES
     from coevo.strategies import OPTIMIZERS
     from coevo.terrains import SUITES, TERRAINS
 

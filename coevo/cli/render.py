@@ -47,7 +47,7 @@ def render(
         raise fail(str(exc), EXIT_NO_GL) from None
     with user_errors():
         from coevo.terrains import make_terrain
-        from coevo.rundir import load_run
+        from coevo.run.load import load_run
         from coevo.viz import video
         from coevo.viz.report import episode_seeds
 

@@ -88,8 +88,8 @@ def resume_line(run_dir: Path, extra: list[str] | None = None) -> str:
     """What a stopped run kept and the command that continues it: ``coevo train --resume
     DIR`` after a checkpoint, else the command line as given (a start that never reached
     its first checkpoint starts again in the same ``--out``)."""
-    from coevo.checkpoint import read_checkpoint
-    from coevo.rundir import CHECKPOINT_FILE
+    from coevo.run.checkpoint import read_checkpoint
+    from coevo.run.rundir import CHECKPOINT_FILE
 
     ck = Path(run_dir) / CHECKPOINT_FILE
     try:

@@ -35,7 +35,7 @@ def sweep(
     if not 1 <= cpus_per_run <= 4096:
         raise fail(f"--cpus-per-run must be 1..4096 (got {cpus_per_run})")
     with user_errors():
-        from coevo.sweep import check_sweep_out, command, load_sweep, plan, write_plan
+        from coevo.run.sweep import check_sweep_out, command, load_sweep, plan, write_plan
 
         spec, base = load_sweep(sweep_file)
         points = plan(spec, base)
@@ -64,12 +64,12 @@ def sweep(
     again += "".join(f" {a} {shlex.quote(v)}" for a, v in (("--track", track), ("--track-uri", track_uri)) if v)
     try:
         if backend == "local":
-            from coevo.sweep import run_local
+            from coevo.run.sweep import run_local
 
             codes = run_local(commands, out, parallel=parallel, on_done=status.done, on_start=status.started)
         else:
             with user_errors():
-                from coevo.sweep import run_ray
+                from coevo.run.sweep import run_ray
 
                 for name in commands:
                     status.started(name, "submitted to Ray: ")

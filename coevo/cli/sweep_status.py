@@ -13,11 +13,11 @@ import typer
 
 def how(command: list[str]) -> str:
     """``started``, ``resumed``, ``extended`` (finished, its budget raised) or ``kept``
-    (finished, nothing to do) for a point's ``coevo train`` command (``coevo.sweep.command``)."""
+    (finished, nothing to do) for a point's ``coevo train`` command (``coevo.run.sweep.command``)."""
     if "--resume" not in command:
         return "started"
-    from coevo.checkpoint import read_checkpoint
-    from coevo.rundir import CHECKPOINT_FILE
+    from coevo.run.checkpoint import read_checkpoint
+    from coevo.run.rundir import CHECKPOINT_FILE
 
     run = Path(command[command.index("--resume") + 1])
     try:
@@ -60,7 +60,7 @@ class Status:
         typer.echo(f"{name}: {prefix}{self.how[name]}")
 
     def done(self, name: str, code: int) -> None:
-        from coevo.sweep import error_file
+        from coevo.run.sweep import error_file
 
         took = time.perf_counter() - self.t0.get(name, time.perf_counter())
         if code == 0:

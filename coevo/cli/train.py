@@ -85,9 +85,9 @@ def train(
     try:
         with user_errors():
             from coevo.config import load_config
-            from coevo.rundir import (CHECKPOINT_FILE, CONFIG_FILE, RunLock, check_new_run_dir, clean_stale_temp_files,
-                                      record_provenance, version_changes)
-            from coevo.trainer import Trainer
+            from coevo.run.provenance import record_provenance, version_changes
+            from coevo.run.rundir import CHECKPOINT_FILE, CONFIG_FILE, RunLock, check_new_run_dir, clean_stale_temp_files
+            from coevo.run.trainer import Trainer
 
             overrides = list(set_) + ([f"seed={seed}"] if seed is not None else [])
             if resume is not None:
@@ -95,7 +95,7 @@ def train(
                     raise ValueError("--resume takes the run's own config: drop --config, --out and --seed")
                 if not resume.is_dir():
                     raise FileNotFoundError(f"--resume {resume}: no such run directory")
-                from coevo.checkpoint import resumable_override
+                from coevo.run.checkpoint import resumable_override
 
                 for o in set_:  # the library says the same without the flags
                     if not resumable_override(o):
@@ -103,7 +103,7 @@ def train(
                 for name, why in ((CONFIG_FILE, "not a run directory"), (CHECKPOINT_FILE, "nothing to resume")):
                     if not (resume / name).is_file():
                         raise FileNotFoundError(f"--resume {resume}: no {name}, {why} (nothing was changed)")
-                from coevo.rundir import load_run_config
+                from coevo.run.load import load_run_config
 
                 load_run_config(resume, overrides)  # a bad --set: one line before any worker starts
                 lock = RunLock(resume).acquire()  # before anything in it is read or written
@@ -124,7 +124,7 @@ def train(
                     raise FileExistsError(f"--out {run_dir}: a run is already there; use --resume {run_dir}")
                 if run_dir is not None:
                     check_new_run_dir(run_dir, "--out")
-                from coevo.morphology import check_smallest_body_builds
+                from coevo.body.ant_model import check_smallest_body_builds
 
                 check_smallest_body_builds(cfg.morphology, cfg.encoder.kind)
                 start_evaluator()  # before --out is made: a missing dependency leaves nothing behind

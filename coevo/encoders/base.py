@@ -1,7 +1,7 @@
 """What every encoder shares: the morphology layout, default bounds, the interface.
 
 Layout of a morphology vector (16 values, metres), to be reconciled with
-``coevo.morphology.PARAM_NAMES``: for each leg in :data:`LEGS` order, the four
+``coevo.body.morphology.PARAM_NAMES``: for each leg in :data:`LEGS` order, the four
 values ``[upper_length, upper_width, lower_length, lower_width]``; parameter
 ``4 * leg + 2 * segment + {0: length, 1: width}`` with ``segment`` 0 for the upper
 leg (thigh, ``*_leg_geom``) and 1 for the lower leg (``*_ankle_geom``). A width is
@@ -17,7 +17,7 @@ from typing import Any, ClassVar
 import numpy as np
 from pydantic import BaseModel
 
-from coevo.morphology import DEFAULT_BOUNDS, DEFAULT_MORPHOLOGY
+from coevo.body.morphology import DEFAULT_BOUNDS, DEFAULT_MORPHOLOGY
 
 LEGS: tuple[str, ...] = ("front_left", "front_right", "back_left", "back_right")
 """Leg order (``back_left`` is ant.xml's ``back_leg``, ``back_right`` its ``right_back_leg``)."""
@@ -31,13 +31,13 @@ SEGMENT_FIELDS: tuple[str, ...] = ("upper_length", "upper_width", "lower_length"
 N_MORPH = len(LEGS) * len(SEGMENT_FIELDS)  # 16
 
 DEFAULT_ANT_BODY: tuple[float, ...] = tuple(float(v) for v in DEFAULT_MORPHOLOGY)
-"""Gymnasium's Ant (``coevo.morphology.DEFAULT_MORPHOLOGY``), metres."""
+"""Gymnasium's Ant (``coevo.body.morphology.DEFAULT_MORPHOLOGY``), metres."""
 
 
 def default_bounds(
     length: tuple[float, float] | None = None, width: tuple[float, float] | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``(lower, upper)``, each ``(16,)`` float64 metres: ``coevo.morphology.DEFAULT_BOUNDS``
+    """``(lower, upper)``, each ``(16,)`` float64 metres: ``coevo.body.morphology.DEFAULT_BOUNDS``
     (``length``/``width`` replace its intervals)."""
     b = DEFAULT_BOUNDS.model_copy(
         update={k: v for k, v in (("length", length), ("width", width)) if v is not None}

@@ -1,15 +1,15 @@
 """``coevo/TerrainAnt-v0``: Gymnasium's Ant-v5 with a body and a terrain.
 
 ``TerrainAntEnv`` subclasses Gymnasium's ``AntEnv`` (``ant_v5``) and builds its
-model through ``coevo.physics.build`` (``mujoco.MjSpec`` on the installed
+model through ``coevo.body.physics.build`` (``mujoco.MjSpec`` on the installed
 ``ant.xml``), so every Ant-v5 keyword works. With its defaults (Gymnasium's body,
 terrain ``"flat"``) it reproduces ``gymnasium.make("Ant-v5",
 include_cfrc_ext_in_observation=False)`` bit for bit: observations, rewards,
 terminations and the ``info`` reward terms, for the same seed and actions.
 
-Keywords beyond Ant-v5's (all settings live in ``coevo.physics.AntSettings``):
+Keywords beyond Ant-v5's (all settings live in ``coevo.body.physics.AntSettings``):
 
-- ``morphology``: a mapping by ``coevo.morphology.PARAM_NAMES`` or 16 numbers in
+- ``morphology``: a mapping by ``coevo.body.morphology.PARAM_NAMES`` or 16 numbers in
   that order, metres; default Gymnasium's body;
 - ``terrain``: a name (``"flat"``), a name with parameters
   (``"rough:block_size=2,floor_height=0.4"``), a terrain config or mapping, or
@@ -23,14 +23,14 @@ Keywords beyond Ant-v5's (all settings live in ``coevo.physics.AntSettings``):
 - ``settings``: an ``AntSettings`` instead of its fields as keywords (what a
   ``Job`` carries; ``rollout`` passes it so).
 
-The reward and the terminations are ``coevo.reward``'s functions, the ones the
+The reward and the terminations are ``coevo.body.reward``'s functions, the ones the
 batched evaluator compiles.
 
 ``info`` carries Ant-v5's keys (``x_position``, ``y_position``,
 ``distance_from_origin``, ``x_velocity``, ``y_velocity`` and the reward terms
 ``reward_forward``, ``reward_ctrl``, ``reward_contact``, ``reward_survive``) and,
 on a step with ``terminated``, ``termination_reason``: one of
-``coevo.physics.TERMINATION_REASONS``. Truncation is Gymnasium's ``TimeLimit``
+``coevo.body.physics.TERMINATION_REASONS``. Truncation is Gymnasium's ``TimeLimit``
 wrapper's (``max_episode_steps``, 1000 as registered), which the environment
 cannot see; ``episode_reason(terminated, truncated, info)`` names it
 ``"time_limit"``.
@@ -53,7 +53,7 @@ import numpy as np
 from gymnasium import utils
 from gymnasium.envs.mujoco.ant_v5 import DEFAULT_CAMERA_CONFIG, AntEnv
 
-from coevo import physics, reward
+from coevo.body import physics, reward
 
 
 _ANT_ENV_SETTINGS = tuple(

@@ -13,14 +13,14 @@ How a ``map`` runs:
    only in model data, so the models give ``MjData`` the same layout, which is
    all ``set_models`` needs (a group is split by those sizes, ``batch_models.DATA_SIZES``,
    should they differ, and into batches of at most ``max_batch``).
-2. Each job's model is ``coevo.physics.build`` (the environment's own builder);
+2. Each job's model is ``coevo.body.physics.build`` (the environment's own builder);
    a distinct (body, terrain, settings) is built once per ``map``, and kept
    between calls in a bounded LRU (``cache_size``).
 3. One ``mujoco.batch.Batch`` per group, one caller model per simulation
    (``set_models``), on ``threads`` threads. A control step of a set of
    simulations is one batched controller forward pass, one
    ``step(ids, nstep=frame_skip)``, then the reward terms and termination
-   checks of ``coevo.physics``, compiled over the rows (``kernel.advance``);
+   checks of ``coevo.body.physics``, compiled over the rows (``kernel.advance``);
    ended episodes are not stepped again.
 4. After a ``map``, ``malloc_trim`` gives freed heap memory back (glibc).
 

@@ -15,7 +15,7 @@ import numpy as np
 from gymnasium.utils import seeding
 from mujoco import batch as mjbatch
 
-from coevo import controller, physics, reward
+from coevo.body import controller, physics, reward
 from coevo.evaluation import kernel
 from coevo.evaluation.contract import EpisodeResult
 
@@ -61,7 +61,7 @@ class Episodes:
     Per-step work runs serially between batched steps, so it is kept short: the
     forward pass is one numpy pass over all n rows (ended ones too: no gathers),
     and the bookkeeping is one compiled loop over the rows (``kernel.advance``) on
-    views of the batch's state and outputs; the reward is ``coevo.reward``'s
+    views of the batch's state and outputs; the reward is ``coevo.body.reward``'s
     functions, the environment's, with its constant terms (a contact cost of
     weight 0, a survive term that is not computed) precomputed."""
 

@@ -15,8 +15,8 @@ from typing import Any, Sequence
 import mujoco
 import numpy as np
 
-from coevo import controller, physics
-from coevo import morphology as morph
+from coevo.body import controller, physics
+from coevo.body import morphology as morph
 from coevo.evaluation.contract import Job
 from coevo.lru import Lru
 

@@ -31,7 +31,7 @@ def _try_send(conn: Any, msg: Any) -> bool:
 
 def clear_caches(ev: Any) -> None:
     """Drop a ``BatchEvaluator``'s cached models and this process's spawn geometry."""
-    from coevo import ant_model
+    from coevo.body import ant_model
 
     ev.close()
     ant_model._geometry.clear()

@@ -15,7 +15,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from coevo.ant_settings import AntSettings
+from coevo.body.ant_settings import AntSettings
 
 CACHE_FORMAT = "coevo-report-evaluation/2"
 
@@ -32,7 +32,7 @@ def suite_terrains(name: str) -> list[str]:
 
 def episode_seeds(seed: int, episodes: int) -> list[int]:
     """The reset seeds ``coevo evaluate`` uses for ``episodes`` episodes of a run with ``seed``."""
-    from coevo.seeding import EVALUATION, child_seed, int_seed
+    from coevo.run.seeding import EVALUATION, child_seed, int_seed
 
     root = np.random.SeedSequence(seed)
     return [int_seed(child_seed(root, EVALUATION, k)) for k in range(episodes)]
@@ -98,7 +98,7 @@ def _cached_score(r: Any) -> bool:
 
 
 def save_cache(path: Path, key: Mapping[str, Any], scores: Mapping[str, Mapping[str, Any]]) -> None:
-    from coevo.archive import atomic_write_bytes
+    from coevo.files import atomic_write_bytes
 
     doc = {"format": CACHE_FORMAT, "key": dict(key), "scores": dict(scores)}
     atomic_write_bytes(Path(path), json.dumps(doc, indent=1, allow_nan=True).encode())

@@ -17,7 +17,7 @@ from typing import Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
-from coevo.ant_settings import AntSettings
+from coevo.body.ant_settings import AntSettings
 
 CONTROL_DT = 0.05
 """Seconds per control step: Ant-v5's timestep 0.01 × frame_skip 5."""
@@ -54,7 +54,7 @@ class EpisodeResult:
     Attributes:
         total_return: sum of the step rewards.
         steps: control steps run (each ``frame_skip`` MuJoCo steps).
-        reason: a termination reason (``coevo.physics.TERMINATION_REASONS``),
+        reason: a termination reason (``coevo.body.physics.TERMINATION_REASONS``),
             ``"time_limit"`` if it ran to ``max_steps``, or ``INVALID_MODEL``.
         reward_terms: each reward term (``reward_forward``, ``reward_ctrl``,
             ``reward_contact``, ``reward_survive``) summed over the episode.

@@ -9,7 +9,7 @@ on a fast core, so it set the pace whenever few episodes were still running
 compiled loop over the rows (~4 µs a call for 23, ~6 µs through the grouped
 entry point).
 
-The reward and the end checks are ``coevo.reward``'s functions, the ones the
+The reward and the end checks are ``coevo.body.reward``'s functions, the ones the
 Gymnasium environment calls, compiled here (no fast-math: IEEE results, no fused
 multiply-adds; numpy's error model: a division by zero gives inf or nan, as in
 numpy, not an exception), so the results are the same bits as the environment's;
@@ -25,10 +25,10 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from coevo import reward
+from coevo.body import reward
 
 REASONS = reward.REASONS
-"""``code`` -> the episode's end reason (``coevo.reward.REASONS``; 0: still running)."""
+"""``code`` -> the episode's end reason (``coevo.body.reward.REASONS``; 0: still running)."""
 RUNNING, TIME_LIMIT = reward.RUNNING, reward.TIME_LIMIT_CODE
 
 
@@ -43,7 +43,7 @@ def _compiled(func):
         return numba.njit(**options)(func)
 
 
-# coevo.reward's functions of one simulation, compiled for _advance
+# coevo.body.reward's functions of one simulation, compiled for _advance
 velocity = _compiled(reward.velocity)
 forward_reward = _compiled(reward.forward_reward)
 total_reward = _compiled(reward.total_reward)
@@ -85,7 +85,7 @@ class Step(NamedTuple):
 class Limits(NamedTuple):
     """Per-simulation constants of the batch."""
 
-    warn_ids: np.ndarray  # the instability warnings (``coevo.physics.INSTABILITY_WARNINGS``)
+    warn_ids: np.ndarray  # the instability warnings (``coevo.body.physics.INSTABILITY_WARNINGS``)
     half_x: np.ndarray  # (n,) the field's half size (inf on a plane)
     half_y: np.ndarray  # (n,)
 

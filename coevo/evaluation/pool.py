@@ -7,16 +7,15 @@ results whatever the number of workers.
 
 from __future__ import annotations
 
-import ctypes
-import functools
 import multiprocessing as mp
 import os
 import signal
 import threading
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from typing import Any, Callable, Sequence
+from typing import Any, Sequence
 
+from coevo.procs import dies_with
 from coevo.evaluation.contract import RETRIES, EpisodeResult, Job, WorkersDied, invalid_model_result
 
 
@@ -43,30 +42,6 @@ def die_with_parent(parent_pid: int | None) -> None:
     other than the main one, whose end would fire the signal too early: nothing is set."""
     if parent_pid is not None:
         dies_with(parent_pid)()
-
-
-def dies_with(parent_pid: int) -> Callable[[], None]:
-    """``die_with_parent(parent_pid)`` as a function to call in the child, with libc's
-    ``prctl`` looked up now, in the parent: safe as a ``subprocess`` ``preexec_fn``
-    (nothing is loaded between fork and exec)."""
-    prctl = _prctl()
-
-    def die() -> None:
-        if prctl is None:  # pragma: no cover - not Linux
-            return
-        prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
-        if os.getppid() != parent_pid:
-            os._exit(1)
-
-    return die
-
-
-@functools.lru_cache(maxsize=1)
-def _prctl():
-    try:
-        return ctypes.CDLL(None, use_errno=True).prctl
-    except (OSError, AttributeError):  # pragma: no cover - not Linux
-        return None
 
 
 def parent_token() -> int | None:

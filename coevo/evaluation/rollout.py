@@ -4,7 +4,7 @@ reproduce its results).
 
 The episode is the registered Gymnasium environment made with
 ``gymnasium.make`` (``TimeLimit`` at ``max_steps``), reset with ``seed``, and
-stepped with ``coevo.controller`` actions (float64) until it terminates or is
+stepped with ``coevo.body.controller`` actions (float64) until it terminates or is
 truncated. Rewards and reward terms are summed in step order in Python floats
 (float64).
 
@@ -28,7 +28,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from coevo.ant_settings import AntSettings
+from coevo.body.ant_settings import AntSettings
 from coevo.evaluation.contract import EpisodeResult
 
 ENV_ID = "coevo/TerrainAnt-v0"
@@ -59,7 +59,7 @@ def rollout(
 
     Args:
         morphology: 16 numbers in ``PARAM_NAMES`` order or a mapping by name.
-        weights: ``(728,)`` controller parameters (``coevo.controller`` layout).
+        weights: ``(728,)`` controller parameters (``coevo.body.controller`` layout).
         terrain: a spec string, config, mapping or ``TerrainData``.
         seed: the environment's reset seed.
         env_kwargs: the episode's ``AntSettings``, or ``coevo/TerrainAnt-v0``
@@ -74,7 +74,7 @@ def rollout(
     import gymnasium
 
     import coevo  # noqa: F401  (registers the environment)
-    from coevo import controller, physics
+    from coevo.body import controller, physics
     from coevo.envs.terrain_ant import episode_reason
 
     settings, kwargs = split_env_kwargs(env_kwargs)

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from coevo.ant_settings import AntSettings
+from coevo.body.ant_settings import AntSettings
 from coevo.evaluation.contract import CONTROL_DT, Evaluator, Job
 from coevo.evaluation.pool import LocalEvaluator
 

@@ -14,9 +14,10 @@ import os
 from pathlib import Path
 from typing import Any
 
-from coevo.archive import ARCHIVE_JSON, ARCHIVE_NPZ, atomic_write_bytes
-from coevo.rundir import CONFIG_FILE, METRICS_FILE, MLFLOW_RUN_ID_FILE as RUN_ID_FILE, MLFLOW_STORE_DIR as STORE_DIR
-from coevo.rundir import PROVENANCE_FILE
+from coevo.files import atomic_write_bytes
+from coevo.run.archive import ARCHIVE_JSON, ARCHIVE_NPZ
+from coevo.run.rundir import CONFIG_FILE, METRICS_FILE, MLFLOW_RUN_ID_FILE as RUN_ID_FILE, MLFLOW_STORE_DIR as STORE_DIR
+from coevo.run.rundir import PROVENANCE_FILE
 from coevo.tracking.base import Tracker, TrackerUnavailable, scalars
 
 EXPERIMENT = "coevo"

@@ -9,7 +9,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from coevo.rundir import TENSORBOARD_DIR as LOG_DIR
+from coevo.run.rundir import TENSORBOARD_DIR as LOG_DIR
 from coevo.tracking.base import Tracker, TrackerUnavailable, scalars
 
 

@@ -184,7 +184,7 @@ def render_grid(morphology: Any, weights: np.ndarray, terrains: Sequence[Any], p
     ``grid = (cols, rows)`` must hold the terrains; ``width``/``height`` are the
     video's (default ``TILE`` per tile); ``seconds`` cuts it (default: the longest
     episode)."""
-    from coevo import physics
+    from coevo.body import physics
     from coevo.viz import video
 
     cols, rows = grid
@@ -219,7 +219,7 @@ def still(morphology: Any, weights: np.ndarray, terrains: Sequence[Any], *, seed
           tile: tuple[int, int] = TILE, fast: bool = False) -> tuple[np.ndarray, list[Tile]]:
     """Each episode's last state, tiled and labelled with its distance and ending:
     ``(picture, tiles)``."""
-    from coevo import physics
+    from coevo.body import physics
 
     terrains = [physics.resolve_terrain(t) for t in terrains]
     tiles = record_tiles(morphology, weights, terrains, seed=seed, env_kwargs=env_kwargs, max_steps=max_steps)

@@ -36,7 +36,7 @@ def morphology_figure(
     Args:
         generations: ``(k,)`` the generation of each entry, in archive order.
         morphologies: ``(k, 16)`` metres, in ``param_names`` order
-            (``coevo.morphology.PARAM_NAMES``: leg-major, then upper length,
+            (``coevo.body.morphology.PARAM_NAMES``: leg-major, then upper length,
             upper width, lower length, lower width).
         last_generation: where the last entry's line ends (the run's last generation).
         phases: ``(k,)`` each entry's phase; a new phase starts a new line.

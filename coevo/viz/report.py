@@ -33,13 +33,12 @@ blank cell.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from coevo.archive import atomic_write_bytes
+from coevo.files import atomic_write_bytes
 from coevo.errors import ArgumentError
 
 from coevo.evaluation.cache import (  # noqa: F401  (re-exported for the report)
@@ -52,7 +51,7 @@ from coevo.evaluation.cache import (  # noqa: F401  (re-exported for the report)
     suite_terrains,
 )
 from coevo.viz.report_files import (  # noqa: F401  (CACHE_FILE, REPORT_FILE: re-exported)
-    CACHE_FILE, FIGURES, GRID, GRID_SUITE, GRID_VIDEO, HTML_FILE, REPORT_FILE, SUITE_NAMES,
+    CACHE_FILE, Report, FIGURES, GRID, GRID_SUITE, GRID_VIDEO, HTML_FILE, REPORT_FILE, SUITE_NAMES,
 )
 
 Progress = Callable[[str, int, int], None]
@@ -73,23 +72,6 @@ def spread(items: Sequence[Any], at_most: int | None) -> list[Any]:
 
 
 # --------------------------------------------------------------------------- the report
-
-
-@dataclass
-class Report:
-    """What ``build_report`` wrote (paths in ``out_dir``) and noticed."""
-
-    out_dir: Path
-    page: Path
-    figures: dict[str, Path] = field(default_factory=dict)
-    scores: dict[str, dict[str, float]] = field(default_factory=dict)  # suite -> terrain -> score
-    distances: dict[str, dict[str, float]] = field(default_factory=dict)  # suite -> terrain -> distance walked, m
-    sources: dict[str, str] = field(default_factory=dict)  # terrain -> "validation" | "evaluated"
-    notes: list[str] = field(default_factory=list)
-    evaluated: int = 0
-    html: Path | None = None
-    video: Path | None = None
-    steps: int = 0  # control steps of the episodes evaluated and shown
 
 
 def build_report(
@@ -133,9 +115,9 @@ def build_report(
             length replays every cell (the archive's scores are for its own length),
             cached in ``evaluation-<steps>steps.json``.
     """
-    from coevo.archive import load_archive
-    from coevo.morphology import DEFAULT_MORPHOLOGY
-    from coevo.rundir import load_run_config
+    from coevo.run.archive import load_archive
+    from coevo.body.morphology import DEFAULT_MORPHOLOGY
+    from coevo.run.load import load_run_config
     from coevo.terrains import terrain_list
     from coevo.viz import plots
 
@@ -150,7 +132,7 @@ def build_report(
         if s not in SUITE_NAMES:
             raise ArgumentError("evaluate_suite", f"{s!r}: unknown; known: {', '.join(SUITE_NAMES)}")
     lower, upper = cfg.morphology.lower, cfg.morphology.upper
-    from coevo.rundir import read_metrics
+    from coevo.run.rundir import read_metrics
 
     records = read_metrics(run_dir)
     arch, names, _ = load_archive(run_dir)

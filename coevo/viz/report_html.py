@@ -14,7 +14,7 @@ import mimetypes
 import re
 from pathlib import Path
 
-from coevo.archive import atomic_write_bytes
+from coevo.files import atomic_write_bytes
 
 STYLE = """
 body { font-family: system-ui, sans-serif; max-width: 1100px; margin: 2em auto; padding: 0 1em; color: #222; }

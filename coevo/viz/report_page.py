@@ -5,15 +5,13 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
 from coevo.evaluation.suite import WALKS_M
-from coevo.viz.report_files import CACHE_FILE, FIGURES, GRID_VIDEO, SUITE_NAMES
+from coevo.viz.report_files import CACHE_FILE, FIGURES, GRID_VIDEO, SUITE_NAMES, Report
 
-if TYPE_CHECKING:
-    from coevo.viz.report import Report
 
 def _num(v: Any, fmt: str = ".2f") -> str:
     if v is None:
@@ -26,7 +24,7 @@ def _num(v: Any, fmt: str = ".2f") -> str:
 
 def _made_with(run_dir: Path) -> str:
     """The package versions of the run's first ``provenance.json`` record."""
-    from coevo.rundir import read_provenance
+    from coevo.run.provenance import read_provenance
 
     made = read_provenance(run_dir)
     if not made:
@@ -35,8 +33,8 @@ def _made_with(run_dir: Path) -> str:
 
 
 def _stop_reason(run_dir: Path) -> str:
-    from coevo.checkpoint import read_checkpoint
-    from coevo.rundir import CHECKPOINT_FILE
+    from coevo.run.checkpoint import read_checkpoint
+    from coevo.run.rundir import CHECKPOINT_FILE
 
     try:
         st = read_checkpoint(run_dir / CHECKPOINT_FILE).trainer
@@ -53,7 +51,7 @@ def _mean(values: Sequence[float]) -> tuple[float, int]:
 
 
 def markdown(run_dir, cfg, records, arch, names, chosen, rep: Report, train_terrains, suites, episodes, bounds) -> str:
-    from coevo.morphology import DEFAULT_MORPHOLOGY
+    from coevo.body.morphology import DEFAULT_MORPHOLOGY
 
     from coevo.viz.style import KIND_STYLE, MARKER_SYMBOLS
 

@@ -1,7 +1,7 @@
 """What the camera sees: a render-only copy of the ant's model, a tracking
 camera, and frames of recorded states.
 
-The render model is built by ``coevo.physics.build`` like the simulated one (so
+The render model is built by ``coevo.body.physics.build`` like the simulated one (so
 bodies, joints and ``qpos`` layout are the same) with changes that touch only the
 picture:
 
@@ -56,7 +56,7 @@ VIEW_MARGIN = 20.0
 
 def colour_legs(model: Any, upper: tuple = UPPER_RGBA, lower: tuple = LOWER_RGBA) -> None:
     """Colour the upper and lower legs of ``model`` in place (``geom_rgba``)."""
-    from coevo.morphology import LEGS
+    from coevo.body.morphology import LEGS
 
     for leg in LEGS:
         for name, rgba in ((leg.upper_geom, upper), (leg.lower_geom, lower)):
@@ -145,7 +145,7 @@ def render_model(
     and no anti-aliasing (3-5x fewer CPU cycles per frame with software OpenGL)."""
     import mujoco
 
-    from coevo import physics
+    from coevo.body import physics
 
     terrain = physics.resolve_terrain(terrain)
     offset = (0.0, 0.0, 0.0)
@@ -206,7 +206,7 @@ class TrackingCamera:
 
 def tracking_camera(morphology: Any) -> TrackingCamera:
     """The ``TrackingCamera`` videos of ``morphology`` use: far enough for its legs' reach."""
-    from coevo import physics
+    from coevo.body import physics
 
     reach = physics.build(morphology, "flat").geometry.reach
     return TrackingCamera(distance=max(3.0, 3.5 * reach))
@@ -234,7 +234,7 @@ def body_picture(morphology: Any, *, width: int = 480, height: int = 360, settle
     """
     import mujoco
 
-    from coevo import physics
+    from coevo.body import physics
     from coevo.viz.gl import make_renderer
 
     ant = physics.build(morphology, "flat")

@@ -42,7 +42,7 @@ def save_png(fig, path: str | Path, dpi: int) -> Path:
     """Write ``fig`` as a PNG to ``path`` (its folder made if missing), atomically; returns the path."""
     import io
 
-    from coevo.archive import atomic_write_bytes
+    from coevo.files import atomic_write_bytes
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

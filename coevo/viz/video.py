@@ -30,7 +30,7 @@ class Recording:
     Attributes:
         qpos: ``(T, nq)`` the state after each of the ``T`` control steps.
         rewards: ``(T,)`` the step rewards.
-        reason: why it ended (``coevo.physics.TERMINATION_REASONS`` or ``"time_limit"``).
+        reason: why it ended (``coevo.body.physics.TERMINATION_REASONS`` or ``"time_limit"``).
         dt: seconds per control step.
         distance: the forward distance the episode walked, m (the rollout's).
         start_x: the torso's x at the reset, m (``qpos[t, 0] - start_x``: walked by step t).
@@ -207,7 +207,7 @@ def render_video(
     """
     import time
 
-    from coevo import physics
+    from coevo.body import physics
     from coevo.viz import scene
     from coevo.viz.gl import make_renderer
 

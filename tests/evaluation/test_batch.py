@@ -12,9 +12,9 @@ import numpy as np
 import psutil
 import pytest
 
-from coevo import morphology as M
-from coevo import physics
-from coevo.ant_settings import AntSettings
+from coevo.body import morphology as M
+from coevo.body import physics
+from coevo.body.ant_settings import AntSettings
 from coevo.evaluation.batch import BatchEvaluator
 from coevo.evaluation.contract import RETRIES, EpisodeResult, Job
 from coevo.evaluation.pool import LocalEvaluator
@@ -262,7 +262,7 @@ TINY = {
 
 def run_trainer(run_dir: Path, evaluator, base: dict = TINY) -> tuple[list[dict], dict, dict]:
     from coevo.config import load_config
-    from coevo.trainer import Trainer
+    from coevo.run.trainer import Trainer
 
     trainer = Trainer(load_config(base=base), run_dir, evaluator=evaluator)
     trainer.start()
@@ -535,7 +535,7 @@ def test_pool_workers_end_with_a_killed_caller(tmp_path):
         "import sys, time\n"
         "from coevo.evaluation.batch_pool import BatchPool\n"
         "from coevo.evaluation.contract import Job\n"
-        "from coevo.morphology import DEFAULT_MORPHOLOGY\n"
+        "from coevo.body.morphology import DEFAULT_MORPHOLOGY\n"
         "import numpy as np\n"
         "if __name__ == '__main__':\n"
         "    pool = BatchPool(2)\n"
@@ -569,7 +569,7 @@ def test_a_script_without_a_main_guard_is_told(tmp_path):
         "import numpy as np\n"
         "from coevo.evaluation.batch_pool import BatchPool\n"
         "from coevo.evaluation.contract import Job\n"
-        "from coevo.morphology import DEFAULT_MORPHOLOGY\n"
+        "from coevo.body.morphology import DEFAULT_MORPHOLOGY\n"
         "BatchPool(2).map([Job(np.array(DEFAULT_MORPHOLOGY), np.zeros(728), 'flat', k, max_steps=5) for k in range(2)])\n"
     )
     p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, cwd=tmp_path, timeout=300)

@@ -1,4 +1,4 @@
-"""The compiled per-step bookkeeping agrees with ``coevo.reward`` run in Python, bit for bit.
+"""The compiled per-step bookkeeping agrees with ``coevo.body.reward`` run in Python, bit for bit.
 
 tests/evaluation/test_batch.py checks whole episodes against the Gymnasium
 environment; this checks the kernel's pieces on inputs episodes rarely reach
@@ -13,7 +13,7 @@ import sys
 import numpy as np
 from clihelpers import coevo
 
-from coevo import physics, reward
+from coevo.body import physics, reward
 from coevo.evaluation import backends, kernel
 
 
@@ -34,7 +34,7 @@ def test_up_z_compiled_is_up_z_in_python_bit_for_bit():
 
 
 def _reference_step(st, k, s, half, exact_contacts, survive_term):
-    """``advance``'s contract run in Python, row by row, with ``coevo.reward``'s
+    """``advance``'s contract run in Python, row by row, with ``coevo.body.reward``'s
     functions as the environment calls them (numpy scalars, numpy's arithmetic)."""
     run = st["active"].copy()
     qv = st["qv"]

@@ -18,7 +18,7 @@ START = {
     "batch": "from coevo.evaluation.batch_pool import BatchPool\np = BatchPool(6)\np.start()\n",
     "process": (
         "import numpy as np\nfrom coevo.evaluation.contract import Job\nfrom coevo.evaluation.pool import LocalEvaluator\n"
-        "from coevo.morphology import DEFAULT_MORPHOLOGY\n"
+        "from coevo.body.morphology import DEFAULT_MORPHOLOGY\n"
         "jobs = [Job(DEFAULT_MORPHOLOGY, np.zeros(728), 'flat', k, max_steps=1000) for k in range(40)]\n"
         "LocalEvaluator(6).map(jobs)\n"
     ),
@@ -66,7 +66,7 @@ def test_workers_beyond_the_cpus_are_capped_and_absurd_counts_refused(tmp_path):
 
 RAY_DRIVER = (
     "import numpy as np\nfrom coevo.evaluation.contract import Job\nfrom coevo.evaluation.ray_backend import RayEvaluator\n"
-    "from coevo.morphology import DEFAULT_MORPHOLOGY\n"
+    "from coevo.body.morphology import DEFAULT_MORPHOLOGY\n"
     "ev = RayEvaluator(num_actors=1)\n"
     "ev.map([Job(DEFAULT_MORPHOLOGY, np.zeros(728), 'flat', k, {}, 20) for k in range(2)])\n"
     "print('READY', flush=True)\nimport time\ntime.sleep(300)\n"

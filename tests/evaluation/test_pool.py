@@ -54,10 +54,10 @@ def test_a_killed_process_worker_costs_nothing_and_too_many_deaths_end_the_map()
     import numpy as np
     import pytest
 
-    from coevo.ant_settings import AntSettings
+    from coevo.body.ant_settings import AntSettings
     from coevo.evaluation.contract import RETRIES, Job
     from coevo.evaluation.pool import LocalEvaluator, run_job
-    from coevo.morphology import DEFAULT_MORPHOLOGY
+    from coevo.body.morphology import DEFAULT_MORPHOLOGY
 
     w = np.random.default_rng(0).normal(0, 0.1, 728)
     jobs = [Job(DEFAULT_MORPHOLOGY, w, "flat", seed=k, settings=AntSettings(stall_window=None), max_steps=300)

@@ -62,7 +62,7 @@ def local_run(tiny, tmp_path_factory) -> Path:
 
 def jobs_for_tests(n: int):
     from coevo.evaluation.contract import Job
-    from coevo.morphology import DEFAULT_MORPHOLOGY
+    from coevo.body.morphology import DEFAULT_MORPHOLOGY
 
     rng = np.random.default_rng(1)
     return [Job(np.array(DEFAULT_MORPHOLOGY), rng.normal(0, 0.1, 728), "flat", k, max_steps=10) for k in range(n)]
@@ -104,7 +104,7 @@ def test_killed_actors_neither_end_nor_change_the_run(cluster, local_run, tiny, 
 
     from coevo.config import load_config
     from coevo.evaluation.ray_backend import RayEvaluator
-    from coevo.trainer import Trainer
+    from coevo.run.trainer import Trainer
 
     calls, killed = [0], []
     pids: dict = {}  # the first actors' processes

@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from coevo import morphology as M
-from coevo.ant_settings import AntSettings
+from coevo.body import morphology as M
+from coevo.body.ant_settings import AntSettings
 from coevo.evaluation.batch import BatchEvaluator
 from coevo.evaluation.contract import Job
 from coevo.evaluation.rollout import rollout

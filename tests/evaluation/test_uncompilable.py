@@ -7,7 +7,7 @@ import pytest
 
 from coevo.evaluation.contract import INVALID_MODEL, Job
 from coevo.evaluation.pool import LocalEvaluator
-from coevo.morphology import DEFAULT_MORPHOLOGY
+from coevo.body.morphology import DEFAULT_MORPHOLOGY
 
 
 @pytest.mark.parametrize("backend", ["process", "batch", "batch-threads"])

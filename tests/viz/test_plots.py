@@ -79,7 +79,7 @@ def test_fitness_figure_marks_types_and_goes_symlog_on_penalties(tmp_path):
 
 
 def test_empty_inputs_still_make_a_figure(tmp_path):
-    from coevo.morphology import PARAM_NAMES
+    from coevo.body.morphology import PARAM_NAMES
     from coevo.viz.plots import fitness_figure, morphology_figure, score_grids, scores_figure
 
     assert iio.imread(fitness_figure([], tmp_path / "a.png")).size
@@ -89,7 +89,7 @@ def test_empty_inputs_still_make_a_figure(tmp_path):
 
 
 def test_morphology_and_scores_figures_are_not_blank(tmp_path):
-    from coevo.morphology import DEFAULT_MORPHOLOGY, PARAM_NAMES, MorphologyBounds
+    from coevo.body.morphology import DEFAULT_MORPHOLOGY, PARAM_NAMES, MorphologyBounds
     from coevo.viz.plots import morphology_figure, score_grids, scores_figure
 
     rng = np.random.default_rng(1)
@@ -110,7 +110,7 @@ def test_morphology_and_scores_figures_are_not_blank(tmp_path):
 def test_morphology_tick_labels_do_not_overlap_on_long_runs(tmp_path, monkeypatch, last):
     import numpy as np
 
-    from coevo.morphology import PARAM_NAMES
+    from coevo.body.morphology import PARAM_NAMES
     from coevo.viz import morphology_plot
 
     seen = []

@@ -16,7 +16,7 @@ pytestmark = pytest.mark.slow  # end to end: real coevo runs through the entry p
 
 def _episode_steps(run, terrain: str, seed: int) -> int:
     """Control steps of the same episode by the reference rollout."""
-    from coevo.archive import load_archive
+    from coevo.run.archive import load_archive
     from coevo.config import load_config, read_config_file
     from coevo.evaluation.rollout import rollout
 

@@ -34,8 +34,8 @@ def test_crop_keeps_the_ground_where_it_was():
 def test_render_model_colours_legs_and_crops_the_field():
     import mujoco
 
-    from coevo import physics
-    from coevo.morphology import LEGS
+    from coevo.body import physics
+    from coevo.body.morphology import LEGS
     from coevo.viz import scene
 
     model = scene.render_model(None, TERRAIN, window=(-10, 10, -5, 5), size=(160, 120))
@@ -65,7 +65,7 @@ def test_a_cropped_field_is_drawn_where_the_walker_is():
     origin (MuJoCo 4.1 ignores geom_pos of a geom compiled at its body's frame)."""
     import mujoco
 
-    from coevo import physics
+    from coevo.body import physics
     from coevo.viz import scene
 
     model = scene.render_model(None, TERRAIN, window=(50, 70, -5, 5), size=(160, 120))
@@ -91,7 +91,7 @@ def test_tracking_camera_follows_with_a_lag():
 
 
 def test_recorded_episode_is_the_rollout(tiny_run):
-    from coevo.archive import load_archive
+    from coevo.run.archive import load_archive
     from coevo.config import load_config, read_config_file
     from coevo.evaluation.rollout import rollout
     from coevo.viz.video import record

@@ -36,8 +36,8 @@ from typing import Any, Callable
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from coevo.evaluation.pool import dies_with
-from coevo.rundir import CHECKPOINT_FILE
+from coevo.procs import dies_with
+from coevo.run.rundir import CHECKPOINT_FILE
 
 SWEEP_FILE = "sweep.json"
 SWEEP_FORMAT = "coevo-sweep/1"
@@ -115,7 +115,7 @@ def plan(spec: SweepSpec, base: Path | None) -> list[Point]:
     """Every point, arms in file order then seeds; each point's config is checked
     now (a bad override is one line before anything runs)."""
     from coevo.config import load_config
-    from coevo.morphology import check_smallest_body_builds
+    from coevo.body.ant_model import check_smallest_body_builds
 
     points = []
     for arm, a in spec.arms.items():
@@ -137,9 +137,9 @@ def command(point: Point, base: Path | None, out: Path, workers: int, extra: tup
     run = Path(out) / point.name
     cli = [sys.executable, "-m", "coevo.cli", "train"]
     if (run / CHECKPOINT_FILE).is_file():
-        from coevo.checkpoint import check_resumable
+        from coevo.run.checkpoint import check_resumable
         from coevo.config import load_config
-        from coevo.rundir import load_run_config
+        from coevo.run.load import load_run_config
 
         now = load_config(base, [*point.overrides, f"seed={point.seed}"]).model_dump(mode="json")
         saved = load_run_config(run).model_dump(mode="json")
@@ -153,7 +153,7 @@ def command(point: Point, base: Path | None, out: Path, workers: int, extra: tup
 
 
 def write_plan(out: Path, sweep_file: Path, spec: SweepSpec, points: list[Point]) -> None:
-    from coevo.archive import atomic_write_bytes
+    from coevo.files import atomic_write_bytes
 
     doc = {"format": SWEEP_FORMAT, "sweep": str(Path(sweep_file).resolve()), "spec": spec.model_dump(),
            "runs": [{"name": p.name, "arm": p.arm, "seed": p.seed} for p in points]}
@@ -164,7 +164,7 @@ def write_plan(out: Path, sweep_file: Path, spec: SweepSpec, points: list[Point]
 def check_sweep_out(out: Path) -> None:
     """``--out`` of a sweep is new, empty, or a sweep's directory (its ``sweep.json``:
     re-running continues it); a run directory or other files are refused (ValueError)."""
-    from coevo.rundir import CONFIG_FILE
+    from coevo.run.rundir import CONFIG_FILE
 
     out = Path(out)
     if not out.exists():
@@ -220,7 +220,7 @@ def error_file(out: Path, name: str) -> Path:
 
 
 def _launch(cmd: list[str], err: Path) -> subprocess.Popen:
-    from coevo.rundir import open_no_follow
+    from coevo.files import open_no_follow
 
     fd = open_no_follow(err, os.O_WRONLY | os.O_CREAT | os.O_TRUNC)
     with os.fdopen(fd, "w") as f:  # a file, not a pipe: a long error cannot block the run; killed with this process

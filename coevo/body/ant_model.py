@@ -1,7 +1,7 @@
 """A body on a terrain, compiled: ``build`` gives the ``MjModel`` (from Gymnasium's
 installed ``ant.xml`` through ``mujoco.MjSpec``) with its spawn height and healthy z
 range, and the spawn geometry that decides them (``body_geometry``,
-``spawn_height``, ``healthy_z_range``). The rules are ``coevo.physics``'s module
+``spawn_height``, ``healthy_z_range``). The rules are ``coevo.body.physics``'s module
 docstring ("Spawn rule", "Healthy z"); ``physics`` re-exports everything here.
 """
 
@@ -15,8 +15,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from coevo import morphology as morph
-from coevo.ant_settings import ANT_V5_HEALTHY_Z_RANGE, AntSettings, _pair
+from coevo.body import morphology as morph
+from coevo.body.ant_settings import ANT_V5_HEALTHY_Z_RANGE, AntSettings, _pair
 from coevo.lru import Lru
 from coevo.terrains.base import TerrainData
 
@@ -368,3 +368,22 @@ def healthy_z_range(
     if settings.terminate_when_unhealthy:
         return (lo, hi)
     return (lo, hi + max(0.0, standing_height - default_standing_height))
+
+
+def check_smallest_body_builds(bounds: morph.MorphologyBounds, encoder: str) -> None:
+    """Refuse bounds whose smallest body MuJoCo cannot build: its neighbourhood
+    would never be simulated and the archive would stay empty (ValueError). With
+    the ``fixed`` encoder (``encoder``: the run's ``encoder.kind``) the body ignores
+    the bounds: nothing to check."""
+    if encoder == "fixed":
+        return
+    from coevo.terrains import make_terrain
+
+    try:
+        build(bounds.lower, make_terrain("flat"))
+    except ValueError as exc:
+        why = str(exc).removeprefix("Error: ").splitlines()[0]
+        raise ValueError(
+            f"morphology: the smallest body in the bounds (length {bounds.length[0]:g} m, width {bounds.width[0]:g} m) "
+            f"does not build in MuJoCo ({why}); raise morphology.length or morphology.width's lower bound"
+        ) from None

@@ -5,7 +5,7 @@ leave E and V, and the next phase trains on the rest, until E is empty.
 
 ``choose`` decides (it changes nothing); ``advance`` moves the trainer's state to
 the next phase (the one object it changes); the archive records the partition
-itself (``Archive.close_phase``). ``coevo.algorithm`` calls the three in turn."""
+itself (``Archive.close_phase``). ``coevo.run.algorithm`` calls the three in turn."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from coevo.archive import Archive
+from coevo.run.archive import Archive
 
 
 def choose(archive: Archive, phase: int, val_envs: list[str], config: Any) -> list[str] | None:

@@ -1,10 +1,10 @@
 """The run loop: ``Trainer(config, run_dir).run()``, ``Trainer.resume(run_dir).run()``.
 
-The algorithm of one generation (plan, learn, finish) is ``coevo.algorithm``'s; the
+The algorithm of one generation (plan, learn, finish) is ``coevo.run.algorithm``'s; the
 ``Trainer`` runs it: it owns the evaluator that runs the episodes, the writer of the
-run files (``coevo.writer``), the overlap of each validation with the next
+run files (``coevo.run.writer``), the overlap of each validation with the next
 generation's training, the checkpoints and the resume. The checkpoint's layout is
-``coevo.checkpoint``'s, the run directory ``coevo.rundir``'s.
+``coevo.run.checkpoint``'s, the run directory ``coevo.run.rundir``'s.
 
 **The overlap.** Run one after the other, every validating generation has two
 barriers: the workers wait for the last training episode, then for the last
@@ -38,16 +38,19 @@ from typing import Any, Callable, Iterator
 
 from threadpoolctl import threadpool_limits
 
-from coevo.algorithm import Algorithm
-from coevo.archive import Archive, archive_files, atomic_write_bytes, save_archive
-from coevo.checkpoint import TrainerState, check_resumable, read_checkpoint, records_before, resumable_override
+from coevo.run.algorithm import Algorithm
+from coevo.files import atomic_write_bytes
+from coevo.run.archive import Archive, archive_files, save_archive
+from coevo.run.checkpoint import TrainerState, check_resumable, read_checkpoint, records_before, resumable_override
 from coevo.config import RunConfig, dump_config
 from coevo.evaluation.contract import Evaluator
 from coevo.evaluation.pool import LocalEvaluator
-from coevo.generation import Learned, Planned
-from coevo.morphology import PARAM_NAMES
-from coevo.rundir import CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, append_line, load_run_config, metrics_line
-from coevo.writer import Writer
+from coevo.run.generation import Learned, Planned
+from coevo.body.morphology import PARAM_NAMES
+from coevo.files import append_line
+from coevo.run.load import load_run_config
+from coevo.run.rundir import CHECKPOINT_FILE, CONFIG_FILE, METRICS_FILE, metrics_line
+from coevo.run.writer import Writer
 
 OnGeneration = Callable[["Trainer", dict[str, Any]], None]
 
@@ -168,7 +171,7 @@ class Trainer:
     def run(self, on_generation: OnGeneration | None = None) -> str:
         """Run until a budget (or partitioning) ends the run, validation overlapped;
         returns the reason. Each generation's files are written (``after_generation``)
-        beside the loop by a ``coevo.writer.Writer``, then ``on_generation(self, record)``."""
+        beside the loop by a ``coevo.run.writer.Writer``, then ``on_generation(self, record)``."""
         self._writer = Writer()
         try:
             try:
@@ -218,7 +221,7 @@ class Trainer:
             write(atomic_write_bytes, self.run_dir / CHECKPOINT_FILE, self.algorithm.checkpoint_bytes(optimizer_state))
 
     def save_checkpoint(self, optimizer_state: dict | None = None) -> None:
-        """Write ``checkpoint.npz`` atomically (``coevo.checkpoint``)."""
+        """Write ``checkpoint.npz`` atomically (``coevo.run.checkpoint``)."""
         atomic_write_bytes(self.run_dir / CHECKPOINT_FILE, self.algorithm.checkpoint_bytes(optimizer_state))
 
     @classmethod
@@ -226,7 +229,7 @@ class Trainer:
         """Rebuild a run from its directory (config, checkpoint, metrics).
 
         ``overrides`` may change only ``budget.*`` (to extend a run). Every seed but
-        the optimizer's is re-derived from the config (``coevo.seeding``); the
+        the optimizer's is re-derived from the config (``coevo.run.seeding``); the
         optimizer (its RNG included), the archive and the counters come from the
         checkpoint; the metrics of generations after it are dropped (they run again)."""
         from coevo.config import ConfigError

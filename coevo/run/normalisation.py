@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from coevo.controller import LAYER1, N_HIDDEN, N_OBS
+from coevo.body.controller import LAYER1, N_HIDDEN, N_OBS
 
 
 class ObsNormConfig(BaseModel):
@@ -77,7 +77,7 @@ class ObsStats:
 def fold(params: np.ndarray, mean: np.ndarray, std: np.ndarray) -> np.ndarray:
     """Controller parameters ``(n, 728)`` that compute on ``obs`` what ``params``
     compute on ``(obs − mean)/std``: layer 1's weights divided by ``std`` per input,
-    its bias less the divided weights times ``mean`` (``coevo.controller`` layout)."""
+    its bias less the divided weights times ``mean`` (``coevo.body.controller`` layout)."""
     p = np.array(params, dtype=np.float64, copy=True)
     one = p.ndim == 1
     if one:

@@ -3,14 +3,14 @@
 Everything the environment (``coevo.envs.terrain_ant``) and a batched evaluator
 need to give the same results bit for bit:
 
-- ``AntSettings`` (``coevo.ant_settings``): every reward and termination
+- ``AntSettings`` (``coevo.body.ant_settings``): every reward and termination
   coefficient, with Ant-v5's defaults;
-- ``build`` (``coevo.ant_model``): the ``MjModel`` of a body on a terrain (from
+- ``build`` (``coevo.body.ant_model``): the ``MjModel`` of a body on a terrain (from
   Gymnasium's installed ``ant.xml`` through ``mujoco.MjSpec``), with its spawn
   height and healthy z range;
 - ``spawn_state``: the reset state, in Ant-v5's exact draw order;
 - ``observation``, ``is_healthy``: pure functions over arrays with a leading
-  batch dimension ``n``; the reward and the terminations are ``coevo.reward``'s.
+  batch dimension ``n``; the reward and the terminations are ``coevo.body.reward``'s.
 
 Stepping is not here: one control step is ``frame_skip`` calls of ``mj_step``
 followed by ``mj_rnePostConstraint`` (as Gymnasium does; ``cfrc_ext``, hence the
@@ -49,7 +49,7 @@ its range that lowers them most; 0.61 m for Gymnasium's body, ``S0``), so a body
 that can hold its torso higher gets a range widened by exactly that much, and
 Gymnasium's body keeps Ant-v5's range.
 
-**Reward and terminations**: ``coevo.reward``, written once for the environment
+**Reward and terminations**: ``coevo.body.reward``, written once for the environment
 and the batched kernel (``TERMINATION_REASONS``, ``TIME_LIMIT`` and
 ``REWARD_TERMS`` are re-exported here).
 """
@@ -59,13 +59,13 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from coevo import reward
-from coevo.ant_model import (  # noqa: F401  (the build half of physics, re-exported)
+from coevo.body import reward
+from coevo.body.ant_model import (  # noqa: F401  (the build half of physics, re-exported)
     HFIELD_BASE, TERRAIN_HFIELD, AntModel, BodyGeometry, ant_xml_path,
     body_geometry, build, healthy_z_range, max_tilt, resolve_terrain, spawn_height,
 )
-from coevo.ant_settings import ANT_V5_HEALTHY_Z_RANGE, AntSettings  # noqa: F401  (re-exported)
-from coevo.reward import REWARD_TERMS, TERMINATION_REASONS, TIME_LIMIT  # noqa: F401  (re-exported)
+from coevo.body.ant_settings import ANT_V5_HEALTHY_Z_RANGE, AntSettings  # noqa: F401  (re-exported)
+from coevo.body.reward import REWARD_TERMS, TERMINATION_REASONS, TIME_LIMIT  # noqa: F401  (re-exported)
 from coevo.terrains.base import TerrainData
 
 
@@ -101,7 +101,7 @@ def spawn_state(
 
 # ---------------------------------------------------------------- per-step functions
 # Shapes: n simulations; qpos (n, nq), qvel (n, nv), cfrc_ext (n, nbody, 6).
-# The reward and the terminations are ``coevo.reward``'s (both paths call them).
+# The reward and the terminations are ``coevo.body.reward``'s (both paths call them).
 
 
 def observation(

@@ -88,7 +88,7 @@ def read_config_file(path: Path) -> dict[str, Any]:
         raise ConfigArgumentError("config", f"{path}: a directory, not a config file")
     if not path.is_file():
         raise ConfigArgumentError("config", f"{path}: no such file")
-    from coevo.config_checks import MAX_CONFIG_BYTES, MAX_CONFIG_VALUES, count_values, yaml_loader
+    from coevo.config.checks import MAX_CONFIG_BYTES, MAX_CONFIG_VALUES, count_values, yaml_loader
 
     with open(path, "rb") as f:
         raw = f.read(MAX_CONFIG_BYTES + 1)

@@ -18,16 +18,16 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 from pydantic.fields import FieldInfo
 
-from coevo.ant_settings import AntSettings
+from coevo.body.ant_settings import AntSettings
 from coevo.constraints import CONSTRAINTS
 from coevo.encoders import ENCODERS
-from coevo.config_files import (  # noqa: F401  (re-exported: the loading half of the config)
+from coevo.config.document import (  # noqa: F401  (re-exported: the loading half of the config)
     ConfigArgumentError, ConfigError, key_path, apply_overrides, flat_keys, parse_value, read_config_file,
 )
-from coevo.morphology import MorphologyBounds
-from coevo.normalisation import ObsNormConfig
+from coevo.body.morphology import MorphologyBounds
+from coevo.run.normalisation import ObsNormConfig
 from coevo.plugins import load_plugins
-from coevo.schedules import SCHEDULES
+from coevo.run.schedules import SCHEDULES
 from coevo.strategies import OPTIMIZERS, XNESConfig
 
 load_plugins()  # installed plugins register their members before a config is parsed (coevo.plugins)
@@ -108,7 +108,7 @@ def _study(name: str, default: Any, *more: Any) -> Any:
 
 
 class EnvConfig(AntSettings):
-    """Episode settings: every ``AntSettings`` field (``coevo.ant_settings``) and
+    """Episode settings: every ``AntSettings`` field (``coevo.body.ant_settings``) and
     the episode length. ``settings()`` is what a ``Job`` carries.
 
     The defaults are the study's where they differ from Ant-v5's (Triebold's reward:
@@ -260,7 +260,7 @@ episodes (stall window 100), validation every 10 generations from the start on
 
 def format_validation_error(err: ValidationError) -> str:
     """One line per problem, the first one first: ``field.path: message (got value)``."""
-    from coevo.config_checks import quoted
+    from coevo.config.checks import quoted
 
     lines = []
     for e in err.errors():
@@ -335,7 +335,7 @@ def load_config(
         if isinstance(data.get(section), dict):
             data[section].setdefault("kind", default_kind[section])
     _switch_kinds(data, before, overrides)
-    from coevo.config_checks import bool_for_number, check_terrains
+    from coevo.config.checks import bool_for_number, check_terrains
 
     try:
         bool_for_number(data, RunConfig)

@@ -1,6 +1,6 @@
 """The algorithm: Triebold et al.'s generalist training with co-evolved morphology,
 constraint handling and environment partitioning, one generation at a time. No
-files, no evaluator: ``coevo.trainer`` runs the episodes, writes the run files and
+files, no evaluator: ``coevo.run.trainer`` runs the episodes, writes the run files and
 resumes.
 
 Each generation ``i`` (``p`` counts generations since the current phase began):
@@ -21,13 +21,13 @@ Each generation ``i`` (``p`` counts generations since the current phase began):
 7. with partitioning on, after ``patience`` generations without an append, the
    environments on which the phase's generalist scores ≥ mean − std form a
    partition owned by it; they leave E and V and training restarts (a new phase,
-   a fresh optimizer) on the rest, until E is empty (``coevo.partition``).
+   a fresh optimizer) on the rest, until E is empty (``coevo.run.partition``).
 
 ``plan`` is 1–3 and the training episodes' jobs (4), ``learn`` 5 and the
 validation's jobs, ``finish`` 6–7 and the generation's metrics record.
 
 Randomness: one root ``SeedSequence(config.seed)`` and a child per component
-(``coevo.seeding``).
+(``coevo.run.seeding``).
 """
 
 from __future__ import annotations
@@ -41,17 +41,17 @@ from typing import Any
 
 import numpy as np
 
-from coevo import budget, partition
-from coevo.archive import Archive, ArchiveEntry
-from coevo.checkpoint import Checkpoint, TrainerState, checkpoint_bytes, restore_optimizer
+from coevo.run import budget, partition
+from coevo.run.archive import Archive, ArchiveEntry
+from coevo.run.checkpoint import Checkpoint, TrainerState, checkpoint_bytes, restore_optimizer
 from coevo.config import RunConfig
-from coevo.controller import N_PARAMS
+from coevo.body.controller import N_PARAMS
 from coevo.evaluation.contract import Job
-from coevo.generation import Batch, Candidate, Episodes, Learned, Planned, finite_or_none, finite_stat, fitness_stats, repeat_prepared
-from coevo.morphology import PARAM_NAMES
-from coevo.normalisation import ObsStats, fold
-from coevo.schedules import SCHEDULES
-from coevo.seeding import EPISODES, INIT, OPTIMIZER, SCHEDULE, VALIDATION, child_seed, int_seed
+from coevo.run.generation import Batch, Candidate, Episodes, Learned, Planned, finite_or_none, finite_stat, fitness_stats, repeat_prepared
+from coevo.body.morphology import PARAM_NAMES
+from coevo.run.normalisation import ObsStats, fold
+from coevo.run.schedules import SCHEDULES
+from coevo.run.seeding import EPISODES, INIT, OPTIMIZER, SCHEDULE, VALIDATION, child_seed, int_seed
 from coevo.terrains.suites import terrain_list
 
 
@@ -298,7 +298,7 @@ class Algorithm:
             self.optimizer = from_state(snap.state)  # as if it had never been asked
 
     def checkpoint_bytes(self, optimizer_state: dict | None = None) -> bytes:
-        """The checkpoint of the run as of now (``coevo.checkpoint``); ``optimizer_state``:
+        """The checkpoint of the run as of now (``coevo.run.checkpoint``); ``optimizer_state``:
         the optimizer's, when it has since been asked for the next generation."""
         self.state.obs_stats = self.obs_stats.to_json() if self.config.obs_norm.enabled else None
         optimizer = optimizer_state if optimizer_state is not None else self.optimizer.state_dict()

@@ -124,26 +124,6 @@ class MorphologyBounds(BaseModel):
 DEFAULT_BOUNDS = MorphologyBounds()
 
 
-def check_smallest_body_builds(bounds: MorphologyBounds, encoder: str) -> None:
-    """Refuse bounds whose smallest body MuJoCo cannot build: its neighbourhood
-    would never be simulated and the archive would stay empty (ValueError). With
-    the ``fixed`` encoder (``encoder``: the run's ``encoder.kind``) the body ignores
-    the bounds: nothing to check."""
-    if encoder == "fixed":
-        return
-    from coevo.ant_model import build
-    from coevo.terrains import make_terrain
-
-    try:
-        build(bounds.lower, make_terrain("flat"))
-    except ValueError as exc:
-        why = str(exc).removeprefix("Error: ").splitlines()[0]
-        raise ValueError(
-            f"morphology: the smallest body in the bounds (length {bounds.length[0]:g} m, width {bounds.width[0]:g} m) "
-            f"does not build in MuJoCo ({why}); raise morphology.length or morphology.width's lower bound"
-        ) from None
-
-
 def _frozen(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=np.float64, copy=True)
     a.flags.writeable = False

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from coevo.archive import Archive, npz_bytes
+from coevo.run.archive import Archive, npz_bytes
 
 CHECKPOINT_FORMAT = "coevo-checkpoint/1"
 
@@ -72,7 +72,7 @@ def checkpoint_bytes(*, config: dict[str, Any], trainer: dict[str, Any], optimiz
                      archive: Archive, param_names: list[str]) -> bytes:
     """The checkpoint file's bytes (see the module's docstring for the layout);
     ``trainer``: `TrainerState`'s fields. The trainer writes them with
-    ``archive.atomic_write_bytes``."""
+    ``coevo.files.atomic_write_bytes``."""
     trainer = {**trainer, "best_g": archive.best_score(trainer["phase"]), "since_improvement": archive.since_improvement}
     arrays: dict[str, np.ndarray] = {}
     scalars: dict[str, Any] = {}

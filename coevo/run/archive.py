@@ -15,15 +15,13 @@ forward distance walked per validation environment, m), ``morphology``
 (decoded, by name, as simulated), ``penalty`` and the names of its arrays in the
 ``.npz`` (``weights_<index>``, ``genome_<index>``; with observation normalisation
 also ``obs_mean_<index>``, ``obs_std_<index>``, already folded into the weights:
-``coevo.normalisation``).
+``coevo.run.normalisation``).
 """
 
 from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -31,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from coevo.errors import ArgumentError
+from coevo.files import atomic_write_bytes
 
 FORMAT = "coevo-archive/1"
 ARCHIVE_JSON = "archive.json"
@@ -81,7 +80,7 @@ class Archive:
 
     ``since_improvement`` counts the generations, from ``training.validate_from`` on,
     since the current phase's last append (or since the phase began): partitioning's
-    patience. It travels in the checkpoint (``coevo.checkpoint``), not in archive.json."""
+    patience. It travels in the checkpoint (``coevo.run.checkpoint``), not in archive.json."""
 
     entries: list[ArchiveEntry] = field(default_factory=list)
     partitions: list[Partition] = field(default_factory=list)
@@ -190,23 +189,6 @@ class Archive:
             )
         parts = [Partition(int(p["phase"]), list(p["terrains"]), int(p["entry"])) for p in doc["partitions"]]
         return cls(entries, parts)
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically: a temp file in the same folder, fsync, rename."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)  # mkstemp makes 0600; run files are for sharing
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
