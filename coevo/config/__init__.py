@@ -8,6 +8,10 @@ study: 1.03). ``coevo train`` with no file runs :data:`QUICKSTART`.
 
 Every model forbids unknown keys; errors are reported as one line naming the
 field and what is allowed (:func:`format_validation_error`).
+
+The package: this module (the models, `load_config`), ``document`` (the file and
+the overrides as a nested mapping, before validation; re-exported here) and
+``checks`` (what a document passes before pydantic sees it).
 """
 
 from __future__ import annotations

@@ -20,7 +20,7 @@ snapshot taken before the speculative ask (or replaced by the new phase's), and 
 episodes are wasted. The checkpoint written after generation i holds the optimizer
 as it was before the ask. An episode depends only on its job, so the archive,
 metrics and checkpoints are bit for bit those of ``step`` (the same loop with the
-overlap off) one generation after the other (tests/test_pipeline.py), times aside:
+overlap off) one generation after the other (tests/run/test_pipeline.py), times aside:
 a validating generation's ``wall_s`` includes the next generation's training
 episodes that ran in its map (the sum over generations is the run's).
 

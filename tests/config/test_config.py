@@ -9,7 +9,7 @@ import pytest
 from coevo.body.ant_settings import AntSettings
 from coevo.config import ConfigError, load_config, resolved
 
-ROOT = Path(__file__).parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 STUDY = ROOT / "examples" / "study.toml"
 
 

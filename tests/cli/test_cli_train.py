@@ -108,7 +108,7 @@ def test_replays_last_as_long_as_the_runs_validation_episodes(tmp_path: Path):
     """An archive's scores are measured on validation episodes: with
     training.validation_steps set, evaluate and compare replay that length unless --steps
     says otherwise (that an entry replays its stored scores at that length is
-    tests/test_trainer.py's)."""
+    tests/run/test_trainer.py's)."""
     cfg = write_tiny(tmp_path)
     run = tmp_path / "run"
     coevo("train", "--config", str(cfg), "--out", str(run), "--workers", "1", "--set", "training.validation_steps=40",
@@ -304,8 +304,8 @@ def test_list_strategies_lists_every_registered_name():
     assert "xnes" in table and "incremental" in table
 
 
-EXAMPLES = sorted(p for p in (Path(__file__).parent.parent / "examples").glob("*.toml") if ".sweep" not in p.suffixes)
-SWEEPS = sorted((Path(__file__).parent.parent / "examples").glob("*.sweep.toml"))
+EXAMPLES = sorted(p for p in (Path(__file__).resolve().parents[2] / "examples").glob("*.toml") if ".sweep" not in p.suffixes)
+SWEEPS = sorted((Path(__file__).resolve().parents[2] / "examples").glob("*.sweep.toml"))
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
@@ -328,7 +328,7 @@ def test_example_sweeps_plan(path: Path):
 def test_study_example_is_the_study():
     from coevo.config import load_config
 
-    cfg = load_config(Path(__file__).parent.parent / "examples" / "study.toml")
+    cfg = load_config(Path(__file__).resolve().parents[2] / "examples" / "study.toml")
     assert cfg.budget.generations == 5000
     assert cfg.optimizer.kind == "xnes" and cfg.optimizer.popsize == 23 and cfg.optimizer.sigma0 == 0.01
     assert cfg.training.validate_from == 2500 and cfg.training.partition.enabled
@@ -338,5 +338,5 @@ def test_study_example_is_the_study():
 def test_quickstart_file_equals_builtin():
     from coevo.config import QUICKSTART, load_config
 
-    assert load_config(Path(__file__).parent.parent / "examples" / "quickstart.toml") == load_config(None)
+    assert load_config(Path(__file__).resolve().parents[2] / "examples" / "quickstart.toml") == load_config(None)
     assert QUICKSTART  # the built-in is what `coevo train` runs with no --config
