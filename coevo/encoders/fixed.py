@@ -17,7 +17,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from coevo.encoders.base import DEFAULT_ANT_BODY, N_MORPH, Encoder
-from coevo.morphology import PARAM_NAMES
+from coevo.body.morphology import PARAM_NAMES
 
 
 class FixedConfig(BaseModel):
