@@ -14,7 +14,7 @@ import traceback
 from typing import Any
 
 from coevo.evaluation.contract import WorkersDied
-from coevo.evaluation.pool import die_with_parent, parent_token
+from coevo.evaluation.pool import die_with_parent, ignore_sigint, parent_token, sigint_held
 
 
 STOP = ("stop",)
@@ -84,7 +84,7 @@ def _serve(conn: Any, cache_size: int, steal: bool = True, parent: int | None = 
     drops its caches; a ``("steal",)`` that comes after its task has ended is
     dropped; ``STOP`` or a closed pipe ends it."""
     die_with_parent(parent)  # no worker outlives the process that started it
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    ignore_sigint()
     try:
         from coevo.evaluation.batch import BatchEvaluator
         from coevo.plugins import load_plugins
@@ -143,7 +143,8 @@ class Worker:
         before = os.environ.get("OMP_NUM_THREADS")
         os.environ.setdefault("OMP_NUM_THREADS", "1")  # the worker's (spawn copies the environment): one BLAS thread
         try:
-            self.proc.start()
+            with sigint_held():  # a Ctrl-C while it starts is not its to report
+                self.proc.start()
         except BaseException:
             self.conn.close()
             raise

@@ -7,6 +7,7 @@ results whatever the number of workers.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import functools
 import multiprocessing as mp
@@ -34,6 +35,40 @@ def run_job(job: Job) -> EpisodeResult:
         if not str(exc).startswith("Error:"):  # MuJoCo compiler errors; anything else is a bug
             raise
         return invalid_model_result()
+
+
+@contextlib.contextmanager
+def sigint_held():
+    """Ctrl-C waits while this thread spawns workers. A child inherits the signal mask
+    of the thread that starts it, so SIGINT is blocked here: one that reaches a worker
+    during its start-up waits and is then dropped (``ignore_sigint``) instead of being a
+    KeyboardInterrupt traceback. On the main thread, this process's own Ctrl-C is
+    deferred to the end of the block too, so that a worker is never left half started
+    (its start-up data unsent: an ``EOFError`` traceback in the worker)."""
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()  # started inside the block, it would unblock SIGINT (bpo-33613)
+    main = threading.current_thread() is threading.main_thread()
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum)) if main else None
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        if main:
+            signal.signal(signal.SIGINT, previous)
+            if caught and callable(previous):
+                previous(signal.SIGINT, None)  # coevo.cli.signals' handler, or Python's KeyboardInterrupt
+            elif caught and previous == signal.SIG_DFL:
+                os.kill(os.getpid(), signal.SIGINT)
+
+
+def ignore_sigint() -> None:
+    """In a worker: Ctrl-C is the command's to handle (``coevo.cli.signals``); one that
+    came while it started (``sigint_held``) is dropped."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 def die_with_parent(parent_pid: int | None) -> None:
@@ -81,7 +116,7 @@ def _init_worker(parent_pid: int | None = None) -> None:
     ``OMP_NUM_THREADS`` here would have no effect.) The installed plugins are
     imported, so their members run here as in the parent."""
     die_with_parent(parent_pid)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the command's to handle (coevo.cli.signals)
+    ignore_sigint()
     from threadpoolctl import threadpool_limits
 
     from coevo.plugins import load_plugins
@@ -115,7 +150,9 @@ class LocalEvaluator:
                     initargs=(parent_token(),),
                 )
             try:
-                return list(self._pool.map(run_job, jobs, chunksize=1))
+                with sigint_held():  # Executor.map submits every job now, which spawns the workers
+                    results = self._pool.map(run_job, jobs, chunksize=1)
+                return list(results)
             except BrokenProcessPool as exc:  # a worker died (killed, out of memory): a fresh pool, every job again
                 self.close()
                 if attempt == RETRIES:
