@@ -19,6 +19,7 @@ from typing import Any, Callable, Iterable
 import numpy as np
 
 from coevo.errors import ArgumentError
+from coevo.files import atomic_write_bytes
 
 FORMATS = (".mp4", ".gif")
 
@@ -115,35 +116,34 @@ def write_video(frames: Iterable[np.ndarray], path: str | Path, fps: float) -> i
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    empty = ArgumentError("out", f"{path}: the episode has no frame to write")
+    if path.suffix.lower() == ".gif":
+        import imageio.v3 as iio
+
+        stack = [np.asarray(f) for f in frames]
+        if not stack:
+            raise empty
+        # encoded in memory, then written atomically: a failed write (a full disk) is one OSError
+        atomic_write_bytes(path, iio.imwrite("<bytes>", np.stack(stack), extension=".gif", duration=1000.0 / fps, loop=0))
+        return len(stack)
     tmp = path.with_name(f".{path.stem}.partial{path.suffix}")
     if tmp.is_symlink():  # coevo's own temp name: a link there is removed, never written through
         tmp.unlink()
     n = 0
     try:
-        if path.suffix.lower() == ".gif":
-            import imageio.v3 as iio
-
-            stack = [np.asarray(f) for f in frames]
-            n = len(stack)
-            if n:  # encoded in memory, then written: a failed write (a full disk) is one OSError
-                data = iio.imwrite("<bytes>", np.stack(stack), extension=".gif", duration=1000.0 / fps, loop=0)
-                with open(tmp, "wb") as fh:
-                    fh.write(data)
-        else:
-            writer = imageio.get_writer(
-                tmp, format="FFMPEG", fps=fps, codec="libx264", pixelformat="yuv420p",
-                quality=7, macro_block_size=2, ffmpeg_log_level="error",
-            )
-            try:
-                for f in frames:
-                    writer.append_data(np.asarray(f))
-                    n += 1
-            finally:
-                writer.close()
-            if n:
-                _check_complete(tmp, path, n)
+        writer = imageio.get_writer(
+            tmp, format="FFMPEG", fps=fps, codec="libx264", pixelformat="yuv420p",
+            quality=7, macro_block_size=2, ffmpeg_log_level="error",
+        )
+        try:
+            for f in frames:
+                writer.append_data(np.asarray(f))
+                n += 1
+        finally:
+            writer.close()
         if n == 0:
-            raise ArgumentError("out", f"{path}: the episode has no frame to write")
+            raise empty
+        _check_complete(tmp, path, n)
         os.replace(tmp, path)
     finally:
         if tmp.exists():
