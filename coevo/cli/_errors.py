@@ -96,6 +96,8 @@ def require_mujoco() -> None:
     except ModuleNotFoundError:
         raise  # not installed: nothing to do with MUJOCO_GL
     except Exception as exc:  # a bad backend: ImportError, AttributeError or RuntimeError
+        if _interrupted(exc):  # a Ctrl-C during a compiled module's init (pybind11: "initialization failed")
+            raise KeyboardInterrupt from None
         gl = os.environ.get("MUJOCO_GL")
         if gl is None:
             raise
@@ -103,3 +105,16 @@ def require_mujoco() -> None:
             f"MUJOCO_GL={gl}: MuJoCo cannot load this OpenGL backend ({type(exc).__name__}: {exc}); "
             "unset MUJOCO_GL (only rendering needs OpenGL) or install its library (egl: libEGL, osmesa: libOSMesa)"
         ) from None
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """Whether a KeyboardInterrupt is among ``exc``'s causes: then the failure is the
+    user's Ctrl-C, not the cause a message would name."""
+    seen: set[int] = set()
+    cause: BaseException | None = exc
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, KeyboardInterrupt):
+            return True
+        seen.add(id(cause))
+        cause = cause.__cause__ or cause.__context__
+    return False
