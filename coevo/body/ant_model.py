@@ -28,24 +28,16 @@ HFIELD_BASE = 1.0
 
 
 def ant_xml_path(xml_file: str = "ant.xml") -> str:
-    """The installed Gymnasium asset (or a path), resolved as Gymnasium's
-    ``mujoco_env.expand_model_path`` does: a path starting with ``.``, ``/`` or ``~``
-    as it is, a bare name in ``gymnasium/envs/mujoco/assets``.
-
-    The package is located, not imported: importing ``gymnasium.envs.mujoco`` imports
-    its renderer and so ``glfw``, whose import runs a ``python -c`` probe, a child that
-    a Ctrl-C while ``coevo train`` starts would interrupt with its own traceback.
-    """
+    """The installed Gymnasium asset (or a path), resolved as ``mujoco_env.expand_model_path``
+    does. Its package is located, not imported: it imports glfw, whose import runs a
+    ``python -c`` probe that a Ctrl-C while ``coevo train`` starts would interrupt."""
     import importlib.util
     import os
 
-    if xml_file.startswith((".", "/")):
-        path = xml_file
-    elif xml_file.startswith("~"):
-        path = os.path.expanduser(xml_file)
-    else:
-        spec = importlib.util.find_spec("gymnasium.envs.mujoco")
-        path = os.path.join(spec.submodule_search_locations[0], "assets", xml_file)
+    path = os.path.expanduser(xml_file) if xml_file.startswith("~") else xml_file
+    if not xml_file.startswith((".", "/", "~")):
+        path = os.path.join(importlib.util.find_spec("gymnasium.envs.mujoco").submodule_search_locations[0],
+                            "assets", xml_file)
     if not os.path.exists(path):
         raise OSError(f"File {path} does not exist")  # Gymnasium's error
     return path
