@@ -28,10 +28,19 @@ HFIELD_BASE = 1.0
 
 
 def ant_xml_path(xml_file: str = "ant.xml") -> str:
-    """The installed Gymnasium asset (or a path, resolved as Gymnasium does)."""
-    from gymnasium.envs.mujoco.mujoco_env import expand_model_path
+    """The installed Gymnasium asset (or a path), resolved as ``mujoco_env.expand_model_path``
+    does. Its package is located, not imported: it imports glfw, whose import runs a
+    ``python -c`` probe that a Ctrl-C while ``coevo train`` starts would interrupt."""
+    import importlib.util
+    import os
 
-    return expand_model_path(xml_file)
+    path = os.path.expanduser(xml_file) if xml_file.startswith("~") else xml_file
+    if not xml_file.startswith((".", "/", "~")):
+        path = os.path.join(importlib.util.find_spec("gymnasium.envs.mujoco").submodule_search_locations[0],
+                            "assets", xml_file)
+    if not os.path.exists(path):
+        raise OSError(f"File {path} does not exist")  # Gymnasium's error
+    return path
 
 
 def resolve_terrain(terrain: Any) -> TerrainData:
