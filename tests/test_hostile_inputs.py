@@ -5,7 +5,6 @@ every refusal is one line naming the file or field and what is allowed."""
 from __future__ import annotations
 
 import json
-import os
 import shutil
 from pathlib import Path
 

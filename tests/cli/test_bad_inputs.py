@@ -6,7 +6,6 @@ from __future__ import annotations
 import io
 import json
 import resource
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -128,7 +127,6 @@ def test_a_toml_file_with_a_byte_order_mark_reads(tmp_path: Path):
 def test_a_full_disk_is_one_line(tmp_path: Path):
     """A file-size limit (``ulimit -f``) below the checkpoint's size: the write fails."""
     import subprocess
-    import sys
 
     from clihelpers import entry_point
 

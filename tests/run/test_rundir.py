@@ -5,7 +5,6 @@ results, and a record of what made each run."""
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys

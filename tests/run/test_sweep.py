@@ -5,7 +5,6 @@ files are one line; a killed sweep leaves no run behind and resumes."""
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import time
