@@ -30,6 +30,7 @@ from coevo.config.document import (  # noqa: F401  (re-exported: the loading hal
 )
 from coevo.body.morphology import MorphologyBounds
 from coevo.run.normalisation import ObsNormConfig
+from coevo.run.restart import RestartConfig
 from coevo.plugins import load_plugins
 from coevo.run.schedules import SCHEDULES
 from coevo.strategies import OPTIMIZERS, XNESConfig
@@ -181,6 +182,7 @@ class TrainingConfig(_Model):
         1, ge=1, le=1000, description="Environments of E each individual is scored on per generation (mean return); study: 1."
     )
     partition: PartitionConfig = Field(default_factory=PartitionConfig)
+    restart: RestartConfig = Field(default_factory=RestartConfig)
 
     @field_validator("terrains")
     @classmethod
@@ -210,6 +212,8 @@ class TrainingConfig(_Model):
             raise ValueError("partition.enabled does not go with schedule=fixed (a specialist has one environment)")
         if self.partition.enabled and (self.validation_suite or self.validation_terrains):
             raise ValueError("partition.enabled needs V = E: leave validation_suite and validation_terrains unset")
+        if self.partition.enabled and self.restart.enabled:
+            raise ValueError("restart.enabled and partition.enabled are both on (both act when g stops improving): turn one off")
         return self
 
 

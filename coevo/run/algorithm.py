@@ -21,10 +21,14 @@ Each generation ``i`` (``p`` counts generations since the current phase began):
 7. with partitioning on, after ``patience`` generations without an append, the
    environments on which the phase's generalist scores ≥ mean − std form a
    partition owned by it; they leave E and V and training restarts (a new phase,
-   a fresh optimizer) on the rest, until E is empty (``coevo.run.partition``).
+   a fresh optimizer) on the rest, until E is empty (``coevo.run.partition``);
+8. with restarts on instead, after ``training.restart.patience`` generations
+   without an append, the search restarts (IPOP-style): a fresh optimizer, σ at
+   ``sigma0``, λ × ``popsize_factor``, its mean the generalist's genome or a fresh
+   draw; E, V and the archive stay (``coevo.run.restart``).
 
 ``plan`` is 1–3 and the training episodes' jobs (4), ``learn`` 5 and the
-validation's jobs, ``finish`` 6–7 and the generation's metrics record.
+validation's jobs, ``finish`` 6–8 and the generation's metrics record.
 
 Randomness: one root ``SeedSequence(config.seed)`` and a child per component
 (``coevo.run.seeding``).
@@ -41,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from coevo.run import budget, partition
+from coevo.run import budget, partition, restart
 from coevo.run.archive import Archive, ArchiveEntry
 from coevo.run.checkpoint import Checkpoint, TrainerState, checkpoint_bytes, restore_optimizer
 from coevo.config import RunConfig
@@ -51,7 +55,7 @@ from coevo.run.generation import Batch, Candidate, Episodes, Learned, Planned, f
 from coevo.body.morphology import PARAM_NAMES
 from coevo.run.normalisation import ObsStats, fold
 from coevo.run.schedules import SCHEDULES
-from coevo.run.seeding import EPISODES, INIT, OPTIMIZER, SCHEDULE, VALIDATION, child_seed, int_seed
+from coevo.run.seeding import EPISODES, INIT, OPTIMIZER, SCHEDULE, VALIDATION, child_seed, int_seed, search_key
 from coevo.terrains.suites import terrain_list
 
 
@@ -95,15 +99,23 @@ class Algorithm:
         self.state = TrainerState(train_envs=all_train, val_envs=all_val)
         self.obs_stats = ObsStats()
         self.archive = Archive()
+        if t.restart.enabled and "popsize" not in type(config.optimizer).model_fields:
+            raise ValueError(f"training.restart.enabled: optimizer {config.optimizer.kind!r} has no popsize to grow")
         self.optimizer = self._new_optimizer(0)
 
-    def _new_optimizer(self, phase: int):
-        rng = np.random.default_rng(child_seed(self.root, INIT, phase))
-        g = self.config.genome
-        x0 = rng.uniform(g.init_low, g.init_high, self.n_genes)
+    def _new_optimizer(self, phase: int, restarts: int = 0):
+        """The optimizer of ``phase``'s search number ``restarts`` (0: the phase's first,
+        its mean drawn from the initial genes; a restart's: ``coevo.run.restart``)."""
         from coevo.strategies import from_config
 
-        return from_config(self.config.optimizer, x0, seed=child_seed(self.root, OPTIMIZER, phase))
+        key, g, rc = search_key(phase, restarts), self.config.genome, self.config.training.restart
+        if restarts and rc.start == "generalist":
+            x0 = np.array(self.archive.phase_entries(phase)[-1].genome, dtype=np.float64)
+        else:
+            x0 = np.random.default_rng(child_seed(self.root, INIT, *key)).uniform(g.init_low, g.init_high, self.n_genes)
+        config = restart.grown(self.config.optimizer, self.optimizer.popsize, rc.popsize_factor) if restarts \
+            else self.config.optimizer
+        return from_config(config, x0, seed=child_seed(self.root, OPTIMIZER, *key))
 
     # ------------------------------------------------------------------ one generation
 
@@ -243,10 +255,13 @@ class Algorithm:
             "total_env_steps": st.env_steps,
             "sigma": learned.sigma,
             "feasible": int(np.sum(prep.violation <= 0)),
+            # with restarts on: the restarts before this generation's search, and its λ
+            **({"restarts": st.restarts, "popsize": len(plan.genomes)} if cfg.training.restart.enabled else {}),
         }
         st.generation += 1
         st.phase_generation += 1
         self._maybe_partition(record)
+        self._maybe_restart()
         wall = time.perf_counter() - t0
         st.wall_s += wall
         record["wall_s"] = wall
@@ -262,6 +277,13 @@ class Algorithm:
         record["partitioned"] = taken
         if more:
             self.optimizer = self._new_optimizer(self.state.phase)
+
+    def _maybe_restart(self) -> None:
+        st = self.state
+        if restart.due(self.archive, st.phase, st.restarts, self.config.training.restart):
+            st.restarts += 1
+            self.optimizer = self._new_optimizer(st.phase, st.restarts)
+            self.archive.since_improvement = 0  # the new search has its own patience
 
     # ------------------------------------------------------------------ the run's end
 
@@ -291,7 +313,7 @@ class Algorithm:
 
     def rewind(self, snap: Snapshot) -> None:
         """Undo the ask after ``snap`` (a planned generation dropped), unless partitioning
-        has since replaced the optimizer with a new phase's."""
+        or a restart has since replaced the optimizer with a new search's."""
         from coevo.strategies import from_state
 
         if self.optimizer is snap.optimizer:

@@ -49,6 +49,7 @@ class TrainerState:
     finished: bool = False
     stop_reason: str | None = None
     obs_stats: dict | None = None  # ObsStats.to_json(): observation normalisation's running sums
+    restarts: int = 0  # restarts of the search so far (coevo.run.restart); its λ is the optimizer's popsize
 
 
 ARCHIVE_COUNTERS = ("best_g", "since_improvement")
@@ -119,7 +120,7 @@ def read_checkpoint(path: Path) -> Checkpoint:
 MAX_COUNT = 10**15
 """The largest generation or episode count a checkpoint may claim (10⁶ × the study's)."""
 
-_COUNTS = ("generation", "phase", "phase_generation", "since_improvement", "evaluations", "env_steps")
+_COUNTS = ("generation", "phase", "phase_generation", "since_improvement", "evaluations", "env_steps", "restarts")
 
 
 def check_trainer_state(trainer: Any, path: Path) -> dict[str, Any]:

@@ -11,9 +11,10 @@ from __future__ import annotations
 import numpy as np
 
 INIT, OPTIMIZER, EPISODES, SCHEDULE, VALIDATION = range(5)
-"""The root's spawn keys, one per component: the initial genes (per phase), the
-optimizer's sampling (per phase), the training episodes' reset seeds (per
-generation), the schedule (per phase) and the validation episodes (per environment)."""
+"""The root's spawn keys, one per component: the initial genes (per search), the
+optimizer's sampling (per search), the training episodes' reset seeds (per
+generation), the schedule (per phase) and the validation episodes (per environment).
+A search is a phase's first (key ``(phase,)``) or one of its restarts (``search_key``)."""
 
 EVALUATION = 100
 """The spawn key of the replays' reset seeds (``coevo evaluate``, ``compare``,
@@ -23,6 +24,13 @@ EVALUATION = 100
 def child_seed(root: np.random.SeedSequence, *key: int) -> np.random.SeedSequence:
     """The child of ``root`` at ``spawn_key = key`` (``root.spawn()`` addresses children the same way)."""
     return np.random.SeedSequence(root.entropy, spawn_key=tuple(root.spawn_key) + tuple(key))
+
+
+def search_key(phase: int, restart: int = 0) -> tuple[int, ...]:
+    """The key of a search's INIT and OPTIMIZER children: ``(phase,)`` for a phase's
+    first search (so runs without restarts keep their seeds), ``(phase, restart)``
+    for restart ``restart`` ≥ 1 (``coevo.run.restart``)."""
+    return (phase,) if restart == 0 else (phase, restart)
 
 
 def int_seed(ss: np.random.SeedSequence) -> int:

@@ -14,10 +14,10 @@ only on the optimizer after this generation's tell and on the observation
 statistics after its training episodes; validation only touches the archive, the
 partitioning and the stop decision. So ``run`` plans generation i+1 before
 generation i's validation is known, and runs its training episodes in the same map
-as that validation. When generation i ends the run (a budget) or its phase
-(partitioning), the planned generation is dropped: the optimizer is restored from a
-snapshot taken before the speculative ask (or replaced by the new phase's), and its
-episodes are wasted. The checkpoint written after generation i holds the optimizer
+as that validation. When generation i ends the run (a budget) or its search
+(partitioning's new phase, a restart), the planned generation is dropped: the
+optimizer is restored from a snapshot taken before the speculative ask (or replaced
+by the new search's), and its episodes are wasted. The checkpoint written after generation i holds the optimizer
 as it was before the ask. An episode depends only on its job, so the archive,
 metrics and checkpoints are bit for bit those of ``step`` (the same loop with the
 overlap off) one generation after the other (tests/run/test_pipeline.py), times aside:
@@ -143,7 +143,8 @@ class Trainer:
             record = algo.finish(learned, val.gather(results[:n]) if val is not None else None, t0)
             t0 = time.perf_counter()
             stop = algo.budget_reason()
-            kept = nxt is not None and stop is None and algo.state.phase == nxt.phase
+            # kept unless the run ends or a new search (a partition's phase, a restart) replaced the optimizer
+            kept = nxt is not None and stop is None and algo.optimizer is snap.optimizer
             self.overlap["planned"] += nxt is not None
             self.overlap["dropped"] += nxt is not None and not kept
             if nxt is not None and not kept:
