@@ -4,7 +4,7 @@
   resume; ``algorithm``: one generation's plan, learn and finish;
   ``generation``: what a generation works with;
 - ``archive``: the generalist archive and its improvement rule; ``partition``:
-  environment partitioning; ``budget``: what ends a run; ``schedules``: which
+  environment partitioning; ``restart``: restarts of the search; ``budget``: what ends a run; ``schedules``: which
   environment a generation trains on; ``seeding``: the run's seed tree;
   ``normalisation``: observation statistics;
 - ``rundir``: a run directory's file names and guards; ``checkpoint``: the

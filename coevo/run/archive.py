@@ -79,8 +79,8 @@ class Archive:
     """G and its partitions, and the rule that grows G (``offer``).
 
     ``since_improvement`` counts the generations, from ``training.validate_from`` on,
-    since the current phase's last append (or since the phase began): partitioning's
-    patience. It travels in the checkpoint (``coevo.run.checkpoint``), not in archive.json."""
+    since the current phase's last append (or since the phase began, or the search
+    restarted): partitioning's and restarts' patience. It travels in the checkpoint (``coevo.run.checkpoint``), not in archive.json."""
 
     entries: list[ArchiveEntry] = field(default_factory=list)
     partitions: list[Partition] = field(default_factory=list)

@@ -91,6 +91,7 @@ def test_a_checkpoint_without_the_counters_reads_as_nothing_counted(tmp_path: Pa
     ("since_improvement", 1.5, "since_improvement: must be an integer"),
     ("best_g", "high", "best_g: wrong type"),
     ("generation", True, "generation: must be an integer"),
+    ("restarts", -2, "restarts: must be an integer"),
     ("val_envs", "flat", "val_envs: must be a list"),
     ("patience_left", 3, "unknown key 'patience_left'"),
 ])

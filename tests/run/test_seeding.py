@@ -8,7 +8,7 @@ import numpy as np
 
 from coevo.run.algorithm import Algorithm
 from coevo.config import load_config
-from coevo.run.seeding import EPISODES, EVALUATION, INIT, OPTIMIZER, SCHEDULE, VALIDATION, child_seed, int_seed
+from coevo.run.seeding import EPISODES, EVALUATION, INIT, OPTIMIZER, SCHEDULE, VALIDATION, child_seed, int_seed, search_key
 
 BASE = {"seed": 21, "budget": {"generations": 3}, "optimizer": {"kind": "snes", "popsize": 4},
         "training": {"terrains": ["flat", "hills:floor_height=2,scale=10", "rough:block_size=3,floor_height=0.2"],
@@ -42,6 +42,14 @@ def test_components_generations_and_roots_get_distinct_seeds():
     assert len(seeds) == len(keys)
     assert int_seed(child_seed(np.random.SeedSequence(8), EPISODES, 0)) != int_seed(child_seed(root, EPISODES, 0))
     assert all(0 <= s < 2**32 for s in seeds)
+
+
+def test_a_restart_has_seeds_of_its_own_and_a_first_search_keeps_the_phase_key():
+    root = np.random.SeedSequence(7)
+    assert search_key(3) == search_key(3, 0) == (3,)  # runs without restarts keep their seeds
+    keys = [search_key(p, r) for p in range(4) for r in range(10)]
+    seeds = {int_seed(child_seed(root, c, *k)) for c in (INIT, OPTIMIZER) for k in keys}
+    assert len(seeds) == 2 * len(keys)
 
 
 def test_the_algorithm_draws_its_seeds_at_the_documented_keys():
