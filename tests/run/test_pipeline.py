@@ -114,3 +114,14 @@ def test_a_resumed_overlapped_run_ends_as_an_uninterrupted_one(tmp_path: Path):
     resumed = Trainer.resume(tmp_path / "part", overrides=["budget.generations=9"])
     resumed.run()
     assert files(tmp_path / "part") == files(tmp_path / "whole")
+
+
+def test_a_restart_drops_the_overlapped_generation(tmp_path: Path):
+    # the generation planned beside a validation was asked of the search a restart replaces
+    base = {**BASE, "training": {**BASE["training"], "validate_every": 1, "partition": {"enabled": False},
+                                 "restart": {"enabled": True, "patience": 1, "max_restarts": 2}}}
+    run, step, overlap = both(tmp_path, base=base)
+    assert run == step
+    recs = run["metrics"]
+    assert any(b["restarts"] > a["restarts"] for a, b in zip(recs, recs[1:])), "patience 1 must restart"
+    assert overlap["dropped"] >= 1 and run["trainer"]["restarts"] >= 1
