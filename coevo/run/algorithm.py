@@ -113,8 +113,9 @@ class Algorithm:
             x0 = np.array(self.archive.phase_entries(phase)[-1].genome, dtype=np.float64)
         else:
             x0 = np.random.default_rng(child_seed(self.root, INIT, *key)).uniform(g.init_low, g.init_high, self.n_genes)
-        config = restart.grown(self.config.optimizer, self.optimizer.popsize, rc.popsize_factor) if restarts \
-            else self.config.optimizer
+        config = self.config.optimizer
+        if restarts:  # λ grows from the replaced search's; σ starts again at sigma0
+            config = restart.grown(config, self.optimizer.popsize, rc.popsize_factor)
         return from_config(config, x0, seed=child_seed(self.root, OPTIMIZER, *key))
 
     # ------------------------------------------------------------------ one generation
