@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
+from typing import Any, Optional
 
 import typer
 
@@ -98,6 +98,7 @@ def compare(
     no_evaluate: bool = typer.Option(False, "--no-evaluate", help="Only use cached evaluations."),
     fmt: str = typer.Option("table", "--format", "-f", help="table (fits the terminal), markdown, csv or json."),
     as_json: bool = typer.Option(False, "--json", help="The same as --format json."),
+    reference: Optional[str] = typer.Option(None, "--reference", help="A sweep's arm the others are tested against (default: its first)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress display."),
 ) -> None:
     """Interpolation and extrapolation means and std, per terrain type, and what each run spent."""
@@ -118,7 +119,11 @@ def compare(
         for s in suites:
             if s not in SUITES:
                 raise ValueError(f"--suite {s!r}: unknown; known: {', '.join(SUITES.names())}")
+        from coevo.cli.compare_arms import METHODS, arm_statistics, check_reference, group_arms
+
         expanded = _expand_sweeps(runs)
+        arms = {a: None for _, a in expanded if a is not None}
+        reference = check_reference(arms, reference)  # before any evaluation
         rows = []
         with Steps("compare", quiet=quiet) as show:
             for r, _ in expanded:
@@ -127,14 +132,17 @@ def compare(
                                         progress=show.callback(f"{Path(r).name}")))
     for row, (_, arm) in zip(rows, expanded):
         row["arm"] = arm
-    arms = _arms(rows, suites)
+    arms = group_arms(rows, suites)
+    if arms:
+        arm_statistics(rows, arms, suites, reference)
     if fmt == "json":
-        doc = {"suites": suites, "runs": rows, **({"arms": arms} if arms else {})}
+        stats = {"statistics": {"reference": reference, **METHODS}} if arms else {}
+        doc = {"suites": suites, "runs": rows, **({"arms": arms} if arms else {}), **stats}
         typer.echo(json.dumps(_json_safe(doc), indent=1, allow_nan=False))  # NaN is not JSON: null
         return
     again = [f"--steps {steps}"] * bool(steps) + [f"--episodes {episodes}"] * (episodes != 1) + \
         [f"--entry {entry}"] * (entry != "last")
-    print_comparison(rows, arms, suites, fmt, again=" ".join(again))
+    print_comparison(rows, arms, suites, fmt, again=" ".join(again), reference=reference)
 
 
 def _json_safe(value):
@@ -165,25 +173,4 @@ def _expand_sweeps(paths: list[Path]) -> list[tuple[Path, str | None]]:
         if not runs:
             raise ValueError(f"{p}: a sweep directory with no run started yet")
         out += runs
-    return out
-
-
-def _arms(rows: list[dict], suites: list[str]) -> dict[str, dict]:
-    """Per arm of the sweeps among ``rows``: its runs and, per suite, the mean and
-    std over them of each run's score mean and median distance."""
-    import numpy as np
-
-    groups: dict[str, list[dict]] = {}
-    for r in rows:
-        if r.get("arm") is not None:
-            groups.setdefault(r["arm"], []).append(r)
-    out = {}
-    for arm, rs in groups.items():
-        per = {}
-        for s in suites:
-            means = np.array([r["suites"][s]["mean"] for r in rs], dtype=float)
-            dists = np.array([r["suites"][s].get("median_distance", np.nan) for r in rs], dtype=float)
-            per[s] = {"mean": float(np.mean(means)), "mean_std": float(np.std(means)),
-                      "median_distance": float(np.mean(dists)), "median_distance_std": float(np.std(dists))}
-        out[arm] = {"runs": [Path(r["run"]).name for r in rs], "suites": per}
     return out

@@ -31,7 +31,8 @@ def _head(s: str, k: str | None) -> str:
     return s if k is None else f"{s} {k}"
 
 
-def print_comparison(rows: list[dict], arms: dict, suites: list[str], fmt: str, again: str = "") -> None:
+def print_comparison(rows: list[dict], arms: dict, suites: list[str], fmt: str, again: str = "",
+                     reference: str | None = None) -> None:
     names = run_names(rows)
     groups = _groups(rows, suites)
     if fmt == "csv":
@@ -71,6 +72,7 @@ def print_comparison(rows: list[dict], arms: dict, suites: list[str], fmt: str, 
                            *(f"{g['suites'][s]['median_distance']:.1f} ± {g['suites'][s]['median_distance_std']:.1f}"
                              for s in suites)])
         tables.append(a)
+        tables += stats_tables(arms, suites, reference)
     print_tables(tables, fmt)
 
 
@@ -81,4 +83,37 @@ def _blanks(rows: list[dict], names: list[str], again: str) -> list[str]:
         for s, why in r.get("blanks", {}).items():
             opts = f" {again}" if again else ""
             out.append(f"- {n} {s}: {why}; fill it: coevo compare {r['run']} --suite {s}{opts}")
+    return out
+
+
+def stats_tables(arms: dict, suites: list[str], reference: str) -> list[Table]:
+    """Per suite and measure (``compare_arms.MEASURES``), one row per arm: seeds, the
+    median over them, its bootstrap interval, and the test against ``reference``."""
+    from coevo.cli.compare_arms import MEASURES
+
+    out = []
+    for s in suites:
+        for measure, what in MEASURES.items():
+            num = "{:.1f}" if measure == "median_distance" else "{:.2f}"
+            t = Table(f"{s}: each run's {what}, per arm", ["arm", "seeds", "median", "95 % interval", "U", "p",
+                                                         "p Holm", "δ"])
+            for arm, g in arms.items():
+                st = g["suites"][s]["stats"][measure]
+                na = f"n/a ({st['na']})" if st["na"] else None
+                ci = na if st["ci95"] is None else "[" + ", ".join(num.format(v) for v in st["ci95"]) + "]"
+                row = [arm, str(st["n"]), "-" if st["median"] is None else num.format(st["median"]), ci or "-"]
+                test = st["test"]
+                if arm == reference:
+                    row += ["reference", "", "", ""]
+                elif test is None:
+                    row += [na or "-", "", "", ""]
+                else:
+                    row += [f"{test['U']:g}", f"{test['p']:.3g}", f"{test['p_holm']:.3g}", f"{test['delta']:+.2f}"]
+                t.rows.append(row)
+            out.append(t)
+    if out:
+        out[-1].notes = [f"median over each arm's seeds, percentile bootstrap 95 % interval (9999 resamples, seeded "
+                         f"from the arm's run seeds); U, p: two-sided Mann-Whitney U test against {reference}; "
+                         f"p Holm: Holm-corrected over the arms tested; δ: Cliff's delta (+1: every run of the arm "
+                         f"above every run of {reference})"]
     return out

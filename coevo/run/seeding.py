@@ -19,6 +19,10 @@ EVALUATION = 100
 """The spawn key of the replays' reset seeds (``coevo evaluate``, ``compare``,
 ``report``, ``render``): episode k of every terrain uses child (EVALUATION, k)."""
 
+BOOTSTRAP = 101
+"""The spawn key of ``coevo compare``'s bootstrap resamples, under a root made of
+an arm's run seeds (``coevo.cli.compare_arms``)."""
+
 
 def child_seed(root: np.random.SeedSequence, *key: int) -> np.random.SeedSequence:
     """The child of ``root`` at ``spawn_key = key`` (``root.spawn()`` addresses children the same way)."""

@@ -1,0 +1,108 @@
+"""``coevo compare``'s arms: a sweep's runs grouped by arm, with the mean and std
+over the seeds (`group_arms`) and, on two measures per suite, the statistics of
+``coevo.evaluation.statistics`` (`arm_statistics`).
+
+The measures (`MEASURES`) are each run's value on a suite: its median distance
+over the suite's terrains and its share of terrains walked ≥ 10 m. Per arm: the
+median over its seeds with a percentile bootstrap 95 % interval; per arm other
+than the reference: a two-sided Mann–Whitney U test against the reference arm,
+its p-value Holm-corrected over the arms tested (per suite and measure), and
+Cliff's δ. The bootstrap draws from a ``SeedSequence`` of the arm's run seeds
+(``coevo.run.seeding.BOOTSTRAP``), so the same runs give the same interval.
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+from pathlib import Path
+
+MEASURES = {"median_distance": "median distance (m)", "walks": "share of terrains ≥ 10 m"}
+"""Each run's value the statistics are on: its suite summary's key, and what it is."""
+
+
+def group_arms(rows: list[dict], suites: list[str]) -> dict[str, dict]:
+    """Per arm of the sweeps among ``rows`` (in their order): its runs and, per
+    suite, the mean and std over them of each run's score mean and median distance."""
+    import numpy as np
+
+    groups: dict[str, list[dict]] = {}
+    for r in rows:
+        if r.get("arm") is not None:
+            groups.setdefault(r["arm"], []).append(r)
+    out = {}
+    for arm, rs in groups.items():
+        per = {}
+        for s in suites:
+            means = np.array([r["suites"][s]["mean"] for r in rs], dtype=float)
+            dists = np.array([r["suites"][s].get("median_distance", np.nan) for r in rs], dtype=float)
+            per[s] = {"mean": float(np.mean(means)), "mean_std": float(np.std(means)),
+                      "median_distance": float(np.mean(dists)), "median_distance_std": float(np.std(dists))}
+        out[arm] = {"runs": [Path(r["run"]).name for r in rs], "seeds": [r["seed"] for r in rs], "suites": per}
+    return out
+
+
+def check_reference(arms: dict[str, dict], reference: str | None) -> str | None:
+    """The reference arm: ``reference``, or the first arm; ValueError naming
+    ``--reference`` for an arm the sweeps lack, or when there are no arms."""
+    if reference is None:
+        return next(iter(arms), None)
+    if not arms:
+        raise ValueError(f"--reference {reference!r}: only with a sweep directory (it names one of its arms)")
+    if reference not in arms:
+        raise ValueError(f"--reference {reference!r}: not an arm of the sweep; arms: {', '.join(arms)}")
+    return reference
+
+
+def arm_statistics(rows: list[dict], arms: dict[str, dict], suites: list[str], reference: str) -> None:
+    """Add ``stats`` to each arm's suites in ``arms`` (`group_arms`): per measure of
+    `MEASURES`, ``values`` (one per run, None: not evaluated), ``n`` (the finite
+    ones), ``median``, ``ci95`` (``[low, high]``), ``test`` against ``reference``
+    (``U``, ``p``, ``p_holm``, ``delta``) and ``na`` (why a number is missing, e.g.
+    ``1 seed``); None where there is no number."""
+    import numpy as np
+
+    from coevo.evaluation.statistics import MIN_SEEDS, holm, median_interval, rank_test
+    from coevo.run.seeding import BOOTSTRAP, child_seed
+
+    by_arm: dict[str, list[dict]] = {}
+    for r in rows:
+        if r.get("arm") in arms:
+            by_arm.setdefault(r["arm"], []).append(r)
+    for s in suites:
+        for k, measure in enumerate(MEASURES):
+            finite = {}
+            for arm, rs in by_arm.items():
+                values = [r["suites"][s].get(measure, math.nan) for r in rs]
+                x = [v for v in values if math.isfinite(v)]
+                root = np.random.SeedSequence([int(r["seed"]) for r in rs])
+                rng = np.random.default_rng(child_seed(root, BOOTSTRAP, k, zlib.crc32(s.encode())))
+                ci = median_interval(x, rng)
+                finite[arm] = x
+                arms[arm]["suites"][s].setdefault("stats", {})[measure] = {
+                    "values": [v if math.isfinite(v) else None for v in values], "n": len(x),
+                    "median": float(np.median(x)) if x else None, "ci95": None if ci is None else list(ci),
+                    "test": None, "na": None if len(x) >= MIN_SEEDS else f"{len(x)} seed{'s' * (len(x) != 1)}",
+                }
+            tests = {arm: rank_test(x, finite[reference]) for arm, x in finite.items() if arm != reference}
+            done = [arm for arm, t in tests.items() if t is not None]
+            for arm, p in zip(done, holm([tests[a]["p"] for a in done])):
+                arms[arm]["suites"][s]["stats"][measure]["test"] = {**tests[arm], "p_holm": p}
+            few = len(finite[reference]) < MIN_SEEDS
+            for arm in tests:
+                st = arms[arm]["suites"][s]["stats"][measure]
+                if tests[arm] is None and st["na"] is None and few:
+                    st["na"] = f"reference: {len(finite[reference])} seed{'s' * (len(finite[reference]) != 1)}"
+
+
+METHODS = {
+    "interval": "percentile bootstrap 95 % interval of the median over the seeds (scipy.stats.bootstrap, "
+                "9999 resamples, seeded from the arm's run seeds)",
+    "test": "two-sided Mann-Whitney U test against the reference arm (scipy.stats.mannwhitneyu, method auto); "
+            "U counts the pairs where the arm is above the reference, ties half",
+    "correction": "Holm's step-down over the arms tested, per suite and measure",
+    "effect": "Cliff's delta = 2U/(n1 n2) - 1 (the rank-biserial correlation): +1 when every run of the arm "
+              "is above every run of the reference",
+    "measures": dict(MEASURES),
+}
+"""What the JSON's ``statistics`` says of each number."""
