@@ -12,6 +12,8 @@ import typer
 from coevo.cli._errors import fail, local_workers, require_mujoco, user_errors
 
 CACHE_NAME = "evaluation-{suite}.json"
+ENSEMBLE_CACHE_NAME = "evaluation-{suite}-ensemble.json"
+"""Where ``--entry ensemble``'s scores are cached: apart from one entry's, never overwriting them."""
 
 
 def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, workers: int, evaluate: bool,
@@ -23,8 +25,19 @@ def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, 
     from coevo.run.rundir import METRICS_FILE
     from coevo.evaluation.cache import episode_seeds, evaluate_terrains, suite_terrains
 
-    run = load_run(run_dir, entry)
+    from coevo.evaluation.ensemble import ENSEMBLE, ensemble_label
+
+    run = load_run(run_dir, "last" if entry == ENSEMBLE else entry)
     arch, chosen, rdir, cfg = run.archive, run.entry, run.run_dir, run.config
+    cache_name = CACHE_NAME
+    chosen_doc = {"index": chosen.index, "generation": chosen.generation, "score": chosen.score}
+    if entry == ENSEMBLE:  # the list of partition generalists: evaluate_terrains scores each terrain by the best
+        from coevo.run.partition import generalists
+
+        chosen, cache_name = generalists(arch, str(run_dir)), ENSEMBLE_CACHE_NAME
+        chosen_doc = {"reading": ensemble_label(chosen),
+                      "members": [{"index": e.index, "generation": e.generation, "score": e.score, "phase": e.phase}
+                                  for e in chosen]}
     from coevo.run.provenance import read_provenance
     from coevo.run.rundir import read_metrics
 
@@ -43,7 +56,7 @@ def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, 
         "constraints": cfg.constraints.kind,
         "schedule": cfg.training.schedule,
         "seed": cfg.seed,
-        "entry": {"index": chosen.index, "generation": chosen.generation, "score": chosen.score},
+        "entry": chosen_doc,
         "partitions": len(arch.partitions),
         **spent,
         "suites": {},
@@ -53,12 +66,12 @@ def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, 
         terrains = suite_terrains(suite)
         scores = evaluate_terrains(
             chosen, terrains if evaluate else [], settings=cfg.env.settings(), episode_steps=steps or cfg.validation_episode_steps,
-            seeds=seeds, workers=workers, cache_path=rdir / CACHE_NAME.format(suite=suite), progress=progress,
+            seeds=seeds, workers=workers, cache_path=rdir / cache_name.format(suite=suite), progress=progress,
         )
         missing = sum(t not in scores for t in terrains)
         if missing:
             row.setdefault("blanks", {})[suite] = _why_blank(
-                rdir / CACHE_NAME.format(suite=suite), chosen, cfg.env.settings(),
+                rdir / cache_name.format(suite=suite), chosen, cfg.env.settings(),
                 steps or cfg.validation_episode_steps, seeds, missing)
         have = [TerrainScore(t, scores[t]["returns"], scores[t]["score"], scores[t]["distances"], scores[t]["steps"],
                              scores[t]["reasons"]) for t in terrains if t in scores]
@@ -71,17 +84,17 @@ def _why_blank(path: Path, entry, settings: Any, steps: int, seeds: list[int], m
     """Why a suite's cache lacks terrains: missing, made for another entry or settings, or partial."""
     import json as _json
 
-    from coevo.evaluation.cache import cache_key, entry_digest
+    from coevo.evaluation.cache import cache_key, digest_of
 
     if not path.is_file():
         return f"no {path.name}"
-    key = cache_key(entry_digest(entry.morphology, entry.weights, entry.penalty), settings, steps, seeds)
+    key = cache_key(digest_of(entry), settings, steps, seeds)
     try:
         old = _json.loads(path.read_text()).get("key", {})
     except (OSError, ValueError, AttributeError):
         return f"{path.name} is unreadable"
-    what = {"entry": "another archive entry", "episode_steps": "another episode length (--steps)",
-            "seeds": "other episodes (--episodes)", "env_kwargs": "other env settings", "grid": "another terrain grid"}
+    what = {"entry": "another archive entry" + " or ensemble" * isinstance(entry, list),
+            "episode_steps": "another episode length (--steps)", "seeds": "other episodes (--episodes)", "env_kwargs": "other env settings", "grid": "another terrain grid"}
     differs = [w for k, w in what.items() if old.get(k) != key[k]]
     if differs:
         return f"{path.name} is stale (made for {', '.join(differs)})"
@@ -91,7 +104,7 @@ def _why_blank(path: Path, entry, settings: Any, steps: int, seeds: list[int], m
 def compare(
     runs: list[Path] = typer.Argument(..., help="Run directories (or their archive.json files)."),
     suite: list[str] = typer.Option([], "--suite", help="train (interpolation) and/or test (extrapolation); default both."),
-    entry: str = typer.Option("last", "--entry", help="Which archive entry of each run: last (the generalist), best, or N."),
+    entry: str = typer.Option("last", "--entry", help="Which archive entry of each run: last (the generalist), best, N, or ensemble (a partitioned run: per terrain the best of its partition generalists)."),
     episodes: int = typer.Option(1, "--episodes", "-n", help="Episodes per environment."),
     steps: int = typer.Option(0, "--steps", help="Control steps per episode (0: each run's validation episode length; the study's yardstick is 1000)."),
     workers: int = typer.Option(0, "--workers", "-w", help="Worker processes of the batched evaluator (0: one per core). Results do not depend on it."),

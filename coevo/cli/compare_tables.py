@@ -54,8 +54,14 @@ def print_comparison(rows: list[dict], arms: dict, suites: list[str], fmt: str, 
     runs.rows = [[n, *(str(r[c]) for c in setup), str(r["generations"]), f"{r['evaluations']:,}",
                   f"{r['env_steps']:,}"] for n, r in zip(names, rows)]
     runs.notes = [("all runs: " if len(rows) > 1 else "setup: ") + ", ".join(same)] if same else []
-    score = Table("score of the generalist (mean ± std over the environments)", ["run", *(_head(s, k) for s, k in groups)])
-    dist = Table("median distance walked (m)", ["run", *(_head(s, k) for s, k in groups)])
+    ensemble = any("reading" in r["entry"] for r in rows)
+    who = "the partition ensemble" if ensemble else "the generalist"
+    score = Table(f"score of {who} (mean ± std over the environments)", ["run", *(_head(s, k) for s, k in groups)])
+    dist = Table("median distance walked (m)" + ", partition ensemble" * ensemble, ["run", *(_head(s, k) for s, k in groups)])
+    if ensemble:
+        runs.notes.append("each run read as an ensemble of its partition generalists, per terrain the best of them "
+                          "(archive entries " + "; ".join(f"{n}: {', '.join(str(m['index']) for m in r['entry']['members'])}"
+                                                          for n, r in zip(names, rows)) + ")")
     for n, r in zip(names, rows):
         cells = [_cell(r, s, k) for s, k in groups]
         score.rows.append([n, *("-" if d is None else f"{d['mean']:.1f} ± {d['std']:.1f}" for d in cells)])
@@ -64,7 +70,7 @@ def print_comparison(rows: list[dict], arms: dict, suites: list[str], fmt: str, 
     dist.notes += _blanks(rows, names, again)
     tables = [runs, score, dist]
     if arms:
-        a = Table("per arm: mean ± std over its runs (seeds)",
+        a = Table("per arm: mean ± std over its runs (seeds)" + ", partition ensembles" * ensemble,
                   ["arm", "runs", *(f"{s} score" for s in suites), *(f"{s} distance m" for s in suites)])
         for name, g in arms.items():
             a.rows.append([name, str(len(g["runs"])),

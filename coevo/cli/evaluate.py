@@ -12,7 +12,7 @@ from coevo.cli._errors import fail, local_workers, require_mujoco, user_errors
 
 def evaluate(
     archive: Path = typer.Option(..., "--archive", "-a", help="A run directory or its archive.json."),
-    entry: str = typer.Option("last", "--entry", help="last (the generalist), best, or an entry index."),
+    entry: str = typer.Option("last", "--entry", help="last (the generalist), best, an entry index, or ensemble (a partitioned run: per terrain the best of its partition generalists)."),
     suite: list[str] = typer.Option([], "--suite", help="Built-in suite: train (interpolation), test (extrapolation). Repeatable."),
     terrain: list[str] = typer.Option([], "--terrain", "-t", help="A terrain spec, e.g. rough:block_size=2,floor_height=0.4. Repeatable."),
     episodes: int = typer.Option(1, "--episodes", "-n", help="Episodes per environment (different reset seeds)."),
@@ -38,13 +38,19 @@ def evaluate(
         from coevo.cli.progress import Steps
         from coevo.evaluation.backends import make_evaluator
         from coevo.evaluation.cache import episode_seeds
-        from coevo.evaluation.suite import score_entry, summarise
+        from coevo.evaluation.ensemble import ENSEMBLE, score_ensemble
+        from coevo.evaluation.suite import summarise
         from coevo.terrains import SUITES, canonical_spec, get_suite
         from coevo.run.load import load_run
         from coevo.terrains import terrain_list
 
-        run = load_run(archive, entry, what="--archive")
+        run = load_run(archive, "last" if entry == ENSEMBLE else entry, what="--archive")
         chosen, names, cfg = run.entry, run.param_names, run.config
+        members = [chosen]
+        if entry == ENSEMBLE:
+            from coevo.run.partition import generalists
+
+            members = generalists(run.archive, str(archive))
         groups: dict[str, list[str]] = {}
         for s in suite:
             if s not in SUITES:
@@ -57,17 +63,17 @@ def evaluate(
         seeds = episode_seeds(cfg.seed, episodes)
         ev = make_evaluator("batch", workers)  # the same results as the trainer's evaluation, on every backend
         try:
-            results = {}
+            results, picks = {}, {}
             with Steps("evaluate") as show:
                 for g, ts in groups.items():
-                    tick, chunk, results[g] = show.callback(), 4 * ev.threads, []
+                    tick, chunk, results[g], picks[g] = show.callback(), 4 * ev.threads, [], []
                     for k in range(0, len(ts), chunk):  # a few terrains a map, to show progress; each episode is its job's
                         tick(g, k, len(ts))
-                        results[g] += score_entry(
-                            chosen.morphology, chosen.weights, ts[k : k + chunk], settings=cfg.env.settings(),
-                            episode_steps=steps or cfg.validation_episode_steps, seeds=seeds, penalty=chosen.penalty,
-                            evaluator=ev,
-                        )
+                        for s, m in score_ensemble(members, ts[k : k + chunk], settings=cfg.env.settings(),
+                                                   episode_steps=steps or cfg.validation_episode_steps, seeds=seeds,
+                                                   evaluator=ev):  # one member: its own scores
+                            results[g].append(s)
+                            picks[g].append(m)
                     tick(g, len(ts), len(ts))
         finally:
             ev.close()
@@ -79,22 +85,33 @@ def evaluate(
     doc = {
         "archive": str(archive),
         "made_with": made[0]["versions"] if made else None,  # the run's start (provenance.json)
-        "entry": {"index": chosen.index, "generation": chosen.generation, "score": chosen.score, "phase": chosen.phase,
-                  "morphology": dict(zip(names, map(float, chosen.morphology)))},
+        "entry": _entry_doc(chosen, names),
         "episodes": episodes,
         "steps": steps or cfg.validation_episode_steps,
         "groups": {g: {"summary": summary[g], "scores": [s.to_json() for s in r]} for g, r in results.items()},
     }
+    if entry == ENSEMBLE:
+        from coevo.evaluation.ensemble import ensemble_label
+
+        doc["entry"] = {"reading": ensemble_label(members), "members": [_entry_doc(e, names) for e in members]}
+        for g in results:
+            for row, m in zip(doc["groups"][g]["scores"], picks[g]):
+                row["member"] = m
     if "train" in summary and "test" in summary:
         doc["interpolation"] = summary["train"]["mean"]
         doc["extrapolation"] = summary["test"]["mean"]
     if fmt == "json":
         typer.echo(json.dumps(doc, indent=1, allow_nan=True))
         return
-    _print(doc, results, summary, fmt)
+    _print(doc, results, summary, fmt, picks if entry == ENSEMBLE else None)
 
 
-def _print(doc: dict, results: dict, summary: dict, fmt: str) -> None:
+def _entry_doc(e, names: list[str]) -> dict:
+    return {"index": e.index, "generation": e.generation, "score": e.score, "phase": e.phase,
+            "morphology": dict(zip(names, map(float, e.morphology)))}
+
+
+def _print(doc: dict, results: dict, summary: dict, fmt: str, picks: dict | None = None) -> None:
     from collections import Counter
 
     import numpy as np
@@ -105,27 +122,34 @@ def _print(doc: dict, results: dict, summary: dict, fmt: str) -> None:
     def ended(s) -> str:
         return ", ".join(f"{k}×{v}" if v > 1 else k for k, v in Counter(s.reasons).items())
 
+    ens = picks is not None  # an ensemble: each terrain's row is its best member's, named in an entry column
     if fmt == "csv":
-        write_csv(["group", "terrain", "score", "std_over_episodes", "distance_m", "speed_m_s", "ended"],
-                  [[g, s.terrain, s.score, float(np.std(s.returns)), s.distance, s.speed, ended(s)]
-                   for g, r in results.items() for s in r])
+        write_csv(["group", "terrain", *["entry"] * ens, "score", "std_over_episodes", "distance_m", "speed_m_s",
+                   "ended"],
+                  [[g, s.terrain, *[m] * ens, s.score, float(np.std(s.returns)), s.distance, s.speed, ended(s)]
+                   for g, r in results.items() for s, m in zip(r, picks[g] if ens else [None] * len(r))])
         return
     e = doc["entry"]
-    lines = [f"archive entry {e['index']} (generation {e['generation']}, training score g = {e['score']:.2f}), "
-             f"{doc['episodes']} episode(s) of {doc['steps']} control steps per environment"]
+    what = e["reading"] if ens else \
+        f"archive entry {e['index']} (generation {e['generation']}, training score g = {e['score']:.2f})"
+    lines = [f"{what}, {doc['episodes']} episode(s) of {doc['steps']} control steps per environment"]
     if doc["made_with"]:
         lines.append("run made with " + ", ".join(f"{k} {v}" for k, v in doc["made_with"].items() if v))
     tables, many = [], doc["episodes"] > 1
     for g, r in results.items():
         sm = summary[g]
         labels, legend = terrain_labels([s.terrain for s in r])
-        t = Table(g, ["terrain", "score", *["std"] * many, "distance m", "speed m/s", "ended"])
-        t.rows = [[labels[s.terrain], f"{s.score:.2f}", *[f"{np.std(s.returns):.2f}"] * many, f"{s.distance:.1f}",
-                   f"{s.speed:.2f}", ended(s)] for s in r]
+        t = Table(g + " (ensemble)" * ens, ["terrain", *["entry"] * ens, "score", *["std"] * many, "distance m",
+                                           "speed m/s", "ended"])
+        t.rows = [[labels[s.terrain], *[str(m)] * ens, f"{s.score:.2f}", *[f"{np.std(s.returns):.2f}"] * many,
+                   f"{s.distance:.1f}", f"{s.speed:.2f}", ended(s)]
+                  for s, m in zip(r, picks[g] if ens else [None] * len(r))]
         t.notes = [*legend, f"{g}: score mean {sm['mean']:.2f}, std {sm['std']:.2f} over {sm['n']} environment(s); "
                    f"distance median {sm['median_distance']:.1f} m, mean {sm['mean_distance']:.1f} m, >= {WALKS_M:g} m "
                    f"on {sm['walks']:.0%}; ended: " + ", ".join(f"{k} {v}" for k, v in sm["reasons"].items())]
         tables.append(t)
+    if ens:
+        tables[-1].notes.append("entry: the partition generalist (archive entry) with the best score on the terrain")
     if many:
         tables[-1].notes.append("std: of the returns over the episodes")
     if "interpolation" in doc:

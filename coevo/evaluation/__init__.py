@@ -11,7 +11,10 @@
   ``batch-threads`` (``batch.py``, with ``batch_models.py``, ``batch_episodes.py``
   and the compiled bookkeeping ``kernel.py``), ``ray`` (``ray_backend.py``).
 - ``suite`` (``suite.py``): scores over a terrain suite; ``cache.py``: the same for
-  ``report`` and ``compare``, cached on disk.
+  ``report`` and ``compare``, cached on disk; ``ensemble.py``: a partitioned run's
+  generalists scored per terrain by the best of them (``--entry ensemble``).
+- ``statistics`` (``statistics.py``): ``compare``'s bootstrap interval, rank test and
+  Holm's correction over a sweep's seeds.
 
 Nothing heavy is imported here: ``from coevo.evaluation.rollout import rollout``.
 """

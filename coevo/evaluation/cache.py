@@ -48,6 +48,18 @@ def entry_digest(morphology: np.ndarray, weights: np.ndarray, penalty: float) ->
     return h.hexdigest()[:16]
 
 
+def digest_of(entry: Any) -> str:
+    """The cache key's ``entry``: an archive entry's `entry_digest`, or, for a list of
+    entries (an ensemble, ``coevo.evaluation.ensemble``), ``ensemble:`` and a digest of
+    the members' digests in order (never the same text as one entry's)."""
+    if isinstance(entry, (list, tuple)):
+        h = hashlib.sha256()
+        for m in entry:
+            h.update(digest_of(m).encode())
+        return f"ensemble:{h.hexdigest()[:16]}"
+    return entry_digest(entry.morphology, entry.weights, entry.penalty)
+
+
 KEYED_SETTINGS = (
     "forward_reward_weight", "ctrl_cost_weight", "contact_cost_weight", "healthy_reward", "terminate_when_unhealthy",
     "healthy_z_range", "reset_noise_scale", "stall_window", "stall_distance", "flip_threshold",
@@ -119,11 +131,15 @@ def evaluate_terrains(
     evaluated (``score_entry`` on the batched evaluator, ``workers`` threads, 0: one
     per core) and added to the cache as they finish (a few terrains at a time).
     Returns ``{terrain: {"score", "returns", "distances", "steps", "reasons"}}`` (one entry per
-    episode in the lists) for every cached or evaluated terrain."""
+    episode in the lists) for every cached or evaluated terrain. ``entry`` may be a list
+    of entries, an ensemble: each terrain is the best member's (``score_ensemble``),
+    with its archive index as ``member``."""
     from coevo.evaluation.backends import make_evaluator
-    from coevo.evaluation.suite import score_entry
+    from coevo.evaluation.ensemble import score_ensemble
 
-    key = cache_key(entry_digest(entry.morphology, entry.weights, entry.penalty), settings, episode_steps, seeds)
+    key = cache_key(digest_of(entry), settings, episode_steps, seeds)
+    ensemble = isinstance(entry, (list, tuple))
+    members = list(entry) if ensemble else [entry]
     cached = load_cache(cache_path, key)
     todo = [t for t in terrains if t not in cached]
     if not todo:
@@ -136,10 +152,11 @@ def evaluate_terrains(
     try:
         for k in range(0, total, chunk):
             part = todo[k : k + chunk]
-            for s in score_entry(entry.morphology, entry.weights, part, settings=settings,
-                                 episode_steps=episode_steps, seeds=list(seeds), penalty=entry.penalty, evaluator=ev):
+            for s, member in score_ensemble(members, part, settings=settings, episode_steps=episode_steps,
+                                            seeds=list(seeds), evaluator=ev):
                 cached[s.terrain] = {"score": s.score, "returns": s.returns, "distances": s.distances,
-                                     "steps": s.steps, "reasons": s.reasons}
+                                     "steps": s.steps, "reasons": s.reasons,
+                                     **({"member": member} if ensemble else {})}
             save_cache(cache_path, key, cached)
             if progress is not None:
                 progress("evaluate", min(total, k + chunk), total)

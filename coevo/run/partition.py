@@ -5,7 +5,8 @@ leave E and V, and the next phase trains on the rest, until E is empty.
 
 ``choose`` decides (it changes nothing); ``advance`` moves the trainer's state to
 the next phase (the one object it changes); the archive records the partition
-itself (``Archive.close_phase``). ``coevo.run.algorithm`` calls the three in turn."""
+itself (``Archive.close_phase``). ``coevo.run.algorithm`` calls the three in turn.
+``generalists`` reads a finished run's G: the generalists of its partitions."""
 
 from __future__ import annotations
 
@@ -13,7 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from coevo.run.archive import Archive
+from coevo.errors import ArgumentError
+from coevo.run.archive import Archive, ArchiveEntry
 
 
 def choose(archive: Archive, phase: int, val_envs: list[str], config: Any) -> list[str] | None:
@@ -46,3 +48,19 @@ def advance(state: Any, taken: list[str]) -> bool:
     state.phase += 1
     state.phase_generation = 0
     return True
+
+
+def generalists(archive: Archive, what: str = "this archive") -> list[ArchiveEntry]:
+    """The run's partition generalists, G in the thesis (``--entry ensemble`` scores a
+    terrain by the best of them): the owner of each partition, in order, then the last
+    entry when its phase has no partition yet (a run stopped by its budget: that phase's
+    generalist holds the environments left). ArgumentError naming ``entry`` when the
+    archive (``what``, e.g. its run directory) has no partition."""
+    if not archive.partitions:
+        raise ArgumentError("entry", "ensemble needs a partitioned run (training.partition.enabled and at least one "
+                            f"partition); {what} has none: use last, best or an index")
+    owners = [archive.entries[p.entry] for p in archive.partitions]
+    last = archive.entries[-1]
+    if last.phase not in {p.phase for p in archive.partitions}:
+        owners.append(last)
+    return list({e.index: e for e in owners}.values())
