@@ -77,6 +77,7 @@ def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, 
                              scores[t]["reasons"]) for t in terrains if t in scores]
         row["suites"][suite] = summarise(have) if have else {"mean": float("nan"), "std": float("nan"), "n": 0, "by_type": {}}
         row["suites"][suite]["missing"] = len(terrains) - len(have)
+        row.setdefault("_distances", {})[suite] = {s.terrain: s.distance for s in have}  # the plot's; not in the JSON
     return row
 
 
@@ -112,6 +113,7 @@ def compare(
     fmt: str = typer.Option("table", "--format", "-f", help="table (fits the terminal), markdown, csv or json."),
     as_json: bool = typer.Option(False, "--json", help="The same as --format json."),
     reference: Optional[str] = typer.Option(None, "--reference", help="A sweep's arm the others are tested against (default: its first)."),
+    plot: Optional[Path] = typer.Option(None, "--plot", help="Also draw the median distance over seeds per terrain and arm: a .png, .svg or .pdf file."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress display."),
 ) -> None:
     """Interpolation and extrapolation means and std, per terrain type, and what each run spent."""
@@ -129,6 +131,8 @@ def compare(
         from coevo.terrains import SUITES
 
         fmt = check_format(fmt, as_json)
+        if plot is not None:
+            _check_plot(plot)
         for s in suites:
             if s not in SUITES:
                 raise ValueError(f"--suite {s!r}: unknown; known: {', '.join(SUITES.names())}")
@@ -148,14 +152,38 @@ def compare(
     arms = group_arms(rows, suites)
     if arms:
         arm_statistics(rows, arms, suites, reference)
+    if plot is not None:
+        from coevo.cli.compare_arms import plot_panels
+        from coevo.cli.compare_tables import LABEL, run_names
+        from coevo.viz.arms_plot import save_arms_figure
+
+        panels = plot_panels(rows, suites, run_names(rows), LABEL)
+        with user_errors():
+            save_arms_figure(panels, plot)
+        typer.echo(f"plot: {plot} ({len(panels[0].arms)} arms x " +
+                   ", ".join(f"{len(p.terrains)} {s} terrains" for p, s in zip(panels, suites)) + ")", err=True)
     if fmt == "json":
         stats = {"statistics": {"reference": reference, **METHODS}} if arms else {}
-        doc = {"suites": suites, "runs": rows, **({"arms": arms} if arms else {}), **stats}
+        runs_doc = [{k: v for k, v in r.items() if not k.startswith("_")} for r in rows]
+        doc = {"suites": suites, "runs": runs_doc, **({"arms": arms} if arms else {}), **stats}
         typer.echo(json.dumps(_json_safe(doc), indent=1, allow_nan=False))  # NaN is not JSON: null
         return
     again = [f"--steps {steps}"] * bool(steps) + [f"--episodes {episodes}"] * (episodes != 1) + \
         [f"--entry {entry}"] * (entry != "last")
     print_comparison(rows, arms, suites, fmt, again=" ".join(again), reference=reference)
+
+
+def _check_plot(path: Path) -> None:
+    """``--plot``: a file name ending in one of the figure formats, in a writable folder (ValueError)."""
+    from coevo.cli._errors import writable_dir
+    from coevo.viz.style import FIGURE_FORMATS
+
+    if path.suffix.lower().lstrip(".") not in FIGURE_FORMATS:
+        raise ValueError(f"--plot {path}: the file's extension must be one of "
+                         f"{', '.join('.' + f for f in FIGURE_FORMATS)} (got {path.suffix or 'none'})")
+    if path.is_dir():
+        raise ValueError(f"--plot {path}: a directory, not a file")
+    writable_dir(path.parent, f"--plot {path}")
 
 
 def _json_safe(value):

@@ -1,6 +1,7 @@
 """``coevo compare``'s arms: a sweep's runs grouped by arm, with the mean and std
-over the seeds (`group_arms`) and, on two measures per suite, the statistics of
-``coevo.evaluation.statistics`` (`arm_statistics`).
+over the seeds (`group_arms`), on two measures per suite the statistics of
+``coevo.evaluation.statistics`` (`arm_statistics`), and the panels of ``--plot``'s
+terrain × arm figure (`plot_panels`, drawn by ``coevo.viz.arms_plot``).
 
 The measures (`MEASURES`) are each run's value on a suite: its median distance
 over the suite's terrains and its share of terrains walked ≥ 10 m. Per arm: the
@@ -106,3 +107,35 @@ METHODS = {
     "measures": dict(MEASURES),
 }
 """What the JSON's ``statistics`` says of each number."""
+
+
+def plot_panels(rows: list[dict], suites: list[str], names: list[str], what: dict[str, str]) -> list:
+    """``--plot``'s panels (``coevo.viz.arms_plot.Panel``), one per suite (``what``
+    it is, by name): per arm (a run outside a sweep is its own, by its name in
+    ``names``) and terrain, the median of its runs' distances."""
+    import numpy as np
+
+    from coevo.cli.tables import terrain_labels
+    from coevo.evaluation.cache import suite_terrains
+    from coevo.viz.arms_plot import Panel, difficulty_order
+
+    groups: dict[str, list[dict]] = {}
+    for r, name in zip(rows, names):
+        groups.setdefault(r.get("arm") or name, []).append(r)
+    panels = []
+    for s in suites:
+        terrains = difficulty_order(suite_terrains(s))
+        labels, legend = terrain_labels(terrains)
+        values = []
+        for rs in groups.values():
+            line = []
+            for t in terrains:
+                d = [x for r in rs if math.isfinite(x := r["_distances"][s].get(t, math.nan))]
+                line.append(float(np.median(d)) if d else math.nan)
+            values.append(line)
+        title = f"{s} ({what.get(s, s)}), {len(terrains)} terrains"
+        title += "".join(f"; {x.removeprefix('terrains: ')}" for x in legend)  # what the labels' values are
+        if any("reading" in r.get("entry", {}) for r in rows):
+            title += "; each run read as the ensemble of its partition generalists"
+        panels.append(Panel(title, list(groups), terrains, [labels[t] for t in terrains], values))
+    return panels

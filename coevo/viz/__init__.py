@@ -10,6 +10,7 @@
 - ``plots`` (``plots.py``): the report's figures, one module each:
   ``fitness_plot`` (fitness and g per generation), ``morphology_plot`` (the leg
   parameters of the archive entries), ``scores_plot`` (per-environment heatmaps);
+  ``arms_plot`` is ``coevo compare --plot``'s terrain × arm figure;
   ``style`` holds their shared colours, markers and canvas (matplotlib's object
   API on the Agg canvas).
 - ``report`` (``report.py``): a run's figures, cached evaluation and ``report.md``

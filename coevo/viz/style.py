@@ -38,8 +38,18 @@ def new_figure(size: tuple[float, float]):
     return fig
 
 
+FIGURE_FORMATS = ("png", "svg", "pdf")
+"""The file types a figure is saved as, by the path's extension (`save_figure`)."""
+
+
 def save_png(fig, path: str | Path, dpi: int) -> Path:
     """Write ``fig`` as a PNG to ``path`` (its folder made if missing), atomically; returns the path."""
+    return save_figure(fig, path, dpi, "png")
+
+
+def save_figure(fig, path: str | Path, dpi: int, fmt: str | None = None) -> Path:
+    """Write ``fig`` to ``path`` (its folder made if missing), atomically, as ``fmt``
+    (default: the extension, one of `FIGURE_FORMATS`); returns the path."""
     import io
 
     from coevo.files import atomic_write_bytes
@@ -47,6 +57,6 @@ def save_png(fig, path: str | Path, dpi: int) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi)
+    fig.savefig(buf, format=fmt or path.suffix.lower().lstrip("."), dpi=dpi)
     atomic_write_bytes(path, buf.getvalue())  # a link at path is replaced, never written through
     return path

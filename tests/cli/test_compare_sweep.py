@@ -6,6 +6,7 @@ seed is ``n/a``; the same output twice."""
 from __future__ import annotations
 
 import json
+import math
 import shutil
 from pathlib import Path
 
@@ -114,3 +115,35 @@ def test_an_arm_of_one_seed_is_na(sweep, tmp_path):
     p = coevo("compare", str(cut), *EVAL, "--no-evaluate", extra_env={"COLUMNS": "80"})
     (line,) = [l for l in p.stdout.splitlines() if l.startswith("wide ") and "n/a" in l][:1]
     assert line.count("n/a (1 seed)") == 2 and "nan" not in line
+
+
+def test_the_plot_has_a_row_per_arm_and_a_bad_extension_is_one_line(sweep, tmp_path):
+    import xml.etree.ElementTree as ET
+
+    from matplotlib.image import imread
+
+    p = coevo("compare", str(sweep), *EVAL, "--no-evaluate", "--plot", str(tmp_path / "arms.png"))
+    assert p.stderr.strip().splitlines()[-1] == f"plot: {tmp_path / 'arms.png'} (3 arms x 36 test terrains)"
+    assert imread(tmp_path / "arms.png").ndim == 3
+    p = coevo("compare", str(sweep), *EVAL, "--no-evaluate", "--json", "--plot", str(tmp_path / "arms.svg"))
+    json.loads(p.stdout, parse_constant=no_nan)  # the JSON stays JSON
+    texts = [e.text for e in ET.parse(tmp_path / "arms.svg").iter() if e.tag.endswith("text") and e.text]
+    assert [t for t in texts if t in ARMS] == ARMS
+    assert texts.index("rough 1/0.1") < texts.index("rough 1/1") < texts.index("hills 5/2")  # by floor height
+    bad = coevo("compare", str(sweep), *EVAL, "--no-evaluate", "--plot", str(tmp_path / "arms.gif"), check=False)
+    assert bad.returncode == 2 and bad.stderr.strip() == (
+        f"error: --plot {tmp_path / 'arms.gif'}: the file's extension must be one of .png, .svg, .pdf (got .gif)")
+    assert not (tmp_path / "arms.gif").exists()
+
+
+def test_the_plot_is_the_median_over_each_arms_seeds():
+    from coevo.cli.compare_arms import plot_panels
+
+    flat, rough = "flat", "rough:block_size=1,floor_height=0.2,seed=0"
+    rows = [{"run": f"/s/{a}-s{k}", "arm": a, "_distances": {"train": d}} for a, k, d in [
+        ("a", 0, {flat: 1.0, rough: 5.0}), ("a", 1, {flat: 3.0}), ("a", 2, {flat: 10.0, rough: 7.0}),
+        ("b", 0, {flat: -2.0})]]
+    (panel,) = plot_panels(rows, ["train"], [r["run"] for r in rows], {"train": "interpolation"})
+    assert panel.arms == ["a", "b"] and panel.terrains[:2] == [flat, rough] and len(panel.terrains) == 49
+    assert panel.values[0][:2] == [3.0, 6.0]  # the median of what the seeds have
+    assert panel.values[1][0] == -2.0 and math.isnan(panel.values[1][1])
