@@ -5,13 +5,15 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
+from typing import Any, Optional
 
 import typer
 
 from coevo.cli._errors import fail, local_workers, require_mujoco, user_errors
 
 CACHE_NAME = "evaluation-{suite}.json"
+ENSEMBLE_CACHE_NAME = "evaluation-{suite}-ensemble.json"
+"""Where ``--entry ensemble``'s scores are cached: apart from one entry's, never overwriting them."""
 
 
 def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, workers: int, evaluate: bool,
@@ -23,8 +25,19 @@ def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, 
     from coevo.run.rundir import METRICS_FILE
     from coevo.evaluation.cache import episode_seeds, evaluate_terrains, suite_terrains
 
-    run = load_run(run_dir, entry)
+    from coevo.evaluation.ensemble import ENSEMBLE, ensemble_label
+
+    run = load_run(run_dir, "last" if entry == ENSEMBLE else entry)
     arch, chosen, rdir, cfg = run.archive, run.entry, run.run_dir, run.config
+    cache_name = CACHE_NAME
+    chosen_doc = {"index": chosen.index, "generation": chosen.generation, "score": chosen.score}
+    if entry == ENSEMBLE:  # the list of partition generalists: evaluate_terrains scores each terrain by the best
+        from coevo.run.partition import generalists
+
+        chosen, cache_name = generalists(arch, str(run_dir)), ENSEMBLE_CACHE_NAME
+        chosen_doc = {"reading": ensemble_label(chosen),
+                      "members": [{"index": e.index, "generation": e.generation, "score": e.score, "phase": e.phase}
+                                  for e in chosen]}
     from coevo.run.provenance import read_provenance
     from coevo.run.rundir import read_metrics
 
@@ -43,7 +56,7 @@ def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, 
         "constraints": cfg.constraints.kind,
         "schedule": cfg.training.schedule,
         "seed": cfg.seed,
-        "entry": {"index": chosen.index, "generation": chosen.generation, "score": chosen.score},
+        "entry": chosen_doc,
         "partitions": len(arch.partitions),
         **spent,
         "suites": {},
@@ -53,17 +66,18 @@ def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, 
         terrains = suite_terrains(suite)
         scores = evaluate_terrains(
             chosen, terrains if evaluate else [], settings=cfg.env.settings(), episode_steps=steps or cfg.validation_episode_steps,
-            seeds=seeds, workers=workers, cache_path=rdir / CACHE_NAME.format(suite=suite), progress=progress,
+            seeds=seeds, workers=workers, cache_path=rdir / cache_name.format(suite=suite), progress=progress,
         )
         missing = sum(t not in scores for t in terrains)
         if missing:
             row.setdefault("blanks", {})[suite] = _why_blank(
-                rdir / CACHE_NAME.format(suite=suite), chosen, cfg.env.settings(),
+                rdir / cache_name.format(suite=suite), chosen, cfg.env.settings(),
                 steps or cfg.validation_episode_steps, seeds, missing)
         have = [TerrainScore(t, scores[t]["returns"], scores[t]["score"], scores[t]["distances"], scores[t]["steps"],
                              scores[t]["reasons"]) for t in terrains if t in scores]
         row["suites"][suite] = summarise(have) if have else {"mean": float("nan"), "std": float("nan"), "n": 0, "by_type": {}}
         row["suites"][suite]["missing"] = len(terrains) - len(have)
+        row.setdefault("_distances", {})[suite] = {s.terrain: s.distance for s in have}  # the plot's; not in the JSON
     return row
 
 
@@ -71,17 +85,17 @@ def _why_blank(path: Path, entry, settings: Any, steps: int, seeds: list[int], m
     """Why a suite's cache lacks terrains: missing, made for another entry or settings, or partial."""
     import json as _json
 
-    from coevo.evaluation.cache import cache_key, entry_digest
+    from coevo.evaluation.cache import cache_key, digest_of
 
     if not path.is_file():
         return f"no {path.name}"
-    key = cache_key(entry_digest(entry.morphology, entry.weights, entry.penalty), settings, steps, seeds)
+    key = cache_key(digest_of(entry), settings, steps, seeds)
     try:
         old = _json.loads(path.read_text()).get("key", {})
     except (OSError, ValueError, AttributeError):
         return f"{path.name} is unreadable"
-    what = {"entry": "another archive entry", "episode_steps": "another episode length (--steps)",
-            "seeds": "other episodes (--episodes)", "env_kwargs": "other env settings", "grid": "another terrain grid"}
+    what = {"entry": "another archive entry" + " or ensemble" * isinstance(entry, list),
+            "episode_steps": "another episode length (--steps)", "seeds": "other episodes (--episodes)", "env_kwargs": "other env settings", "grid": "another terrain grid"}
     differs = [w for k, w in what.items() if old.get(k) != key[k]]
     if differs:
         return f"{path.name} is stale (made for {', '.join(differs)})"
@@ -91,13 +105,15 @@ def _why_blank(path: Path, entry, settings: Any, steps: int, seeds: list[int], m
 def compare(
     runs: list[Path] = typer.Argument(..., help="Run directories (or their archive.json files)."),
     suite: list[str] = typer.Option([], "--suite", help="train (interpolation) and/or test (extrapolation); default both."),
-    entry: str = typer.Option("last", "--entry", help="Which archive entry of each run: last (the generalist), best, or N."),
+    entry: str = typer.Option("last", "--entry", help="Which archive entry of each run: last (the generalist), best, N, or ensemble (a partitioned run: per terrain the best of its partition generalists)."),
     episodes: int = typer.Option(1, "--episodes", "-n", help="Episodes per environment."),
     steps: int = typer.Option(0, "--steps", help="Control steps per episode (0: each run's validation episode length; the study's yardstick is 1000)."),
     workers: int = typer.Option(0, "--workers", "-w", help="Worker processes of the batched evaluator (0: one per core). Results do not depend on it."),
     no_evaluate: bool = typer.Option(False, "--no-evaluate", help="Only use cached evaluations."),
     fmt: str = typer.Option("table", "--format", "-f", help="table (fits the terminal), markdown, csv or json."),
     as_json: bool = typer.Option(False, "--json", help="The same as --format json."),
+    reference: Optional[str] = typer.Option(None, "--reference", help="A sweep's arm the others are tested against (default: its first)."),
+    plot: Optional[Path] = typer.Option(None, "--plot", help="Also draw the median distance over seeds per terrain and arm: a .png, .svg or .pdf file."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress display."),
 ) -> None:
     """Interpolation and extrapolation means and std, per terrain type, and what each run spent."""
@@ -115,10 +131,16 @@ def compare(
         from coevo.terrains import SUITES
 
         fmt = check_format(fmt, as_json)
+        if plot is not None:
+            _check_plot(plot)
         for s in suites:
             if s not in SUITES:
                 raise ValueError(f"--suite {s!r}: unknown; known: {', '.join(SUITES.names())}")
+        from coevo.cli.compare_arms import METHODS, arm_statistics, check_reference, group_arms
+
         expanded = _expand_sweeps(runs)
+        arms = {a: None for _, a in expanded if a is not None}
+        reference = check_reference(arms, reference)  # before any evaluation
         rows = []
         with Steps("compare", quiet=quiet) as show:
             for r, _ in expanded:
@@ -127,14 +149,41 @@ def compare(
                                         progress=show.callback(f"{Path(r).name}")))
     for row, (_, arm) in zip(rows, expanded):
         row["arm"] = arm
-    arms = _arms(rows, suites)
+    arms = group_arms(rows, suites)
+    if arms:
+        arm_statistics(rows, arms, suites, reference)
+    if plot is not None:
+        from coevo.cli.compare_arms import plot_panels
+        from coevo.cli.compare_tables import LABEL, run_names
+        from coevo.viz.arms_plot import save_arms_figure
+
+        panels = plot_panels(rows, suites, run_names(rows), LABEL)
+        with user_errors():
+            save_arms_figure(panels, plot)
+        typer.echo(f"plot: {plot} ({len(panels[0].arms)} arms x " +
+                   ", ".join(f"{len(p.terrains)} {s} terrains" for p, s in zip(panels, suites)) + ")", err=True)
     if fmt == "json":
-        doc = {"suites": suites, "runs": rows, **({"arms": arms} if arms else {})}
+        stats = {"statistics": {"reference": reference, **METHODS}} if arms else {}
+        runs_doc = [{k: v for k, v in r.items() if not k.startswith("_")} for r in rows]
+        doc = {"suites": suites, "runs": runs_doc, **({"arms": arms} if arms else {}), **stats}
         typer.echo(json.dumps(_json_safe(doc), indent=1, allow_nan=False))  # NaN is not JSON: null
         return
     again = [f"--steps {steps}"] * bool(steps) + [f"--episodes {episodes}"] * (episodes != 1) + \
         [f"--entry {entry}"] * (entry != "last")
-    print_comparison(rows, arms, suites, fmt, again=" ".join(again))
+    print_comparison(rows, arms, suites, fmt, again=" ".join(again), reference=reference)
+
+
+def _check_plot(path: Path) -> None:
+    """``--plot``: a file name ending in one of the figure formats, in a writable folder (ValueError)."""
+    from coevo.cli._errors import writable_dir
+    from coevo.viz.style import FIGURE_FORMATS
+
+    if path.suffix.lower().lstrip(".") not in FIGURE_FORMATS:
+        raise ValueError(f"--plot {path}: the file's extension must be one of "
+                         f"{', '.join('.' + f for f in FIGURE_FORMATS)} (got {path.suffix or 'none'})")
+    if path.is_dir():
+        raise ValueError(f"--plot {path}: a directory, not a file")
+    writable_dir(path.parent, f"--plot {path}")
 
 
 def _json_safe(value):
@@ -165,25 +214,4 @@ def _expand_sweeps(paths: list[Path]) -> list[tuple[Path, str | None]]:
         if not runs:
             raise ValueError(f"{p}: a sweep directory with no run started yet")
         out += runs
-    return out
-
-
-def _arms(rows: list[dict], suites: list[str]) -> dict[str, dict]:
-    """Per arm of the sweeps among ``rows``: its runs and, per suite, the mean and
-    std over them of each run's score mean and median distance."""
-    import numpy as np
-
-    groups: dict[str, list[dict]] = {}
-    for r in rows:
-        if r.get("arm") is not None:
-            groups.setdefault(r["arm"], []).append(r)
-    out = {}
-    for arm, rs in groups.items():
-        per = {}
-        for s in suites:
-            means = np.array([r["suites"][s]["mean"] for r in rs], dtype=float)
-            dists = np.array([r["suites"][s].get("median_distance", np.nan) for r in rs], dtype=float)
-            per[s] = {"mean": float(np.mean(means)), "mean_std": float(np.std(means)),
-                      "median_distance": float(np.mean(dists)), "median_distance_std": float(np.std(dists))}
-        out[arm] = {"runs": [Path(r["run"]).name for r in rs], "suites": per}
     return out

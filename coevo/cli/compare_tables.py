@@ -31,7 +31,8 @@ def _head(s: str, k: str | None) -> str:
     return s if k is None else f"{s} {k}"
 
 
-def print_comparison(rows: list[dict], arms: dict, suites: list[str], fmt: str, again: str = "") -> None:
+def print_comparison(rows: list[dict], arms: dict, suites: list[str], fmt: str, again: str = "",
+                     reference: str | None = None) -> None:
     names = run_names(rows)
     groups = _groups(rows, suites)
     if fmt == "csv":
@@ -53,8 +54,14 @@ def print_comparison(rows: list[dict], arms: dict, suites: list[str], fmt: str, 
     runs.rows = [[n, *(str(r[c]) for c in setup), str(r["generations"]), f"{r['evaluations']:,}",
                   f"{r['env_steps']:,}"] for n, r in zip(names, rows)]
     runs.notes = [("all runs: " if len(rows) > 1 else "setup: ") + ", ".join(same)] if same else []
-    score = Table("score of the generalist (mean ± std over the environments)", ["run", *(_head(s, k) for s, k in groups)])
-    dist = Table("median distance walked (m)", ["run", *(_head(s, k) for s, k in groups)])
+    ensemble = any("reading" in r["entry"] for r in rows)
+    who = "the partition ensemble" if ensemble else "the generalist"
+    score = Table(f"score of {who} (mean ± std over the environments)", ["run", *(_head(s, k) for s, k in groups)])
+    dist = Table("median distance walked (m)" + ", partition ensemble" * ensemble, ["run", *(_head(s, k) for s, k in groups)])
+    if ensemble:
+        runs.notes.append("each run read as an ensemble of its partition generalists, per terrain the best of them "
+                          "(archive entries " + "; ".join(f"{n}: {', '.join(str(m['index']) for m in r['entry']['members'])}"
+                                                          for n, r in zip(names, rows)) + ")")
     for n, r in zip(names, rows):
         cells = [_cell(r, s, k) for s, k in groups]
         score.rows.append([n, *("-" if d is None else f"{d['mean']:.1f} ± {d['std']:.1f}" for d in cells)])
@@ -63,7 +70,7 @@ def print_comparison(rows: list[dict], arms: dict, suites: list[str], fmt: str, 
     dist.notes += _blanks(rows, names, again)
     tables = [runs, score, dist]
     if arms:
-        a = Table("per arm: mean ± std over its runs (seeds)",
+        a = Table("per arm: mean ± std over its runs (seeds)" + ", partition ensembles" * ensemble,
                   ["arm", "runs", *(f"{s} score" for s in suites), *(f"{s} distance m" for s in suites)])
         for name, g in arms.items():
             a.rows.append([name, str(len(g["runs"])),
@@ -71,6 +78,7 @@ def print_comparison(rows: list[dict], arms: dict, suites: list[str], fmt: str, 
                            *(f"{g['suites'][s]['median_distance']:.1f} ± {g['suites'][s]['median_distance_std']:.1f}"
                              for s in suites)])
         tables.append(a)
+        tables += stats_tables(arms, suites, reference)
     print_tables(tables, fmt)
 
 
@@ -81,4 +89,37 @@ def _blanks(rows: list[dict], names: list[str], again: str) -> list[str]:
         for s, why in r.get("blanks", {}).items():
             opts = f" {again}" if again else ""
             out.append(f"- {n} {s}: {why}; fill it: coevo compare {r['run']} --suite {s}{opts}")
+    return out
+
+
+def stats_tables(arms: dict, suites: list[str], reference: str) -> list[Table]:
+    """Per suite and measure (``compare_arms.MEASURES``), one row per arm: seeds, the
+    median over them, its bootstrap interval, and the test against ``reference``."""
+    from coevo.cli.compare_arms import MEASURES
+
+    out = []
+    for s in suites:
+        for measure, what in MEASURES.items():
+            num = "{:.1f}" if measure == "median_distance" else "{:.2f}"
+            t = Table(f"{s}: each run's {what}, per arm", ["arm", "seeds", "median", "95 % interval", "U", "p",
+                                                         "p Holm", "δ"])
+            for arm, g in arms.items():
+                st = g["suites"][s]["stats"][measure]
+                na = f"n/a ({st['na']})" if st["na"] else None
+                ci = na if st["ci95"] is None else "[" + ", ".join(num.format(v) for v in st["ci95"]) + "]"
+                row = [arm, str(st["n"]), "-" if st["median"] is None else num.format(st["median"]), ci or "-"]
+                test = st["test"]
+                if arm == reference:
+                    row += ["reference", "", "", ""]
+                elif test is None:
+                    row += [na or "-", "", "", ""]
+                else:
+                    row += [f"{test['U']:g}", f"{test['p']:.3g}", f"{test['p_holm']:.3g}", f"{test['delta']:+.2f}"]
+                t.rows.append(row)
+            out.append(t)
+    if out:
+        out[-1].notes = [f"median over each arm's seeds, percentile bootstrap 95 % interval (9999 resamples, seeded "
+                         f"from the arm's run seeds); U, p: two-sided Mann-Whitney U test against {reference}; "
+                         f"p Holm: Holm-corrected over the arms tested; δ: Cliff's delta (+1: every run of the arm "
+                         f"above every run of {reference})"]
     return out
