@@ -27,14 +27,12 @@ def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, 
 
     from coevo.evaluation.ensemble import ENSEMBLE, ensemble_label
 
-    run = load_run(run_dir, "last" if entry == ENSEMBLE else entry)
+    run = load_run(run_dir, entry, ensemble=True)
     arch, chosen, rdir, cfg = run.archive, run.entry, run.run_dir, run.config
     cache_name = CACHE_NAME
     chosen_doc = {"index": chosen.index, "generation": chosen.generation, "score": chosen.score}
     if entry == ENSEMBLE:  # the list of partition generalists: evaluate_terrains scores each terrain by the best
-        from coevo.run.partition import generalists
-
-        chosen, cache_name = generalists(arch, str(run_dir)), ENSEMBLE_CACHE_NAME
+        chosen, cache_name = run.members, ENSEMBLE_CACHE_NAME
         chosen_doc = {"reading": ensemble_label(chosen),
                       "members": [{"index": e.index, "generation": e.generation, "score": e.score, "phase": e.phase}
                                   for e in chosen]}

@@ -24,8 +24,13 @@ MEASURES = {"median_distance": "median distance (m)", "walks": "share of terrain
 
 def group_arms(rows: list[dict], suites: list[str]) -> dict[str, dict]:
     """Per arm of the sweeps among ``rows`` (in their order): its runs and, per
-    suite, the mean and std over them of each run's score mean and median distance."""
+    suite, the mean and std over them of each run's score mean and median distance,
+    over the runs evaluated (``evaluated``: how many; NaN when none is)."""
     import numpy as np
+
+    def mean_std(values: list[float]) -> tuple[float, float]:
+        x = np.array([v for v in values if math.isfinite(v)], dtype=float)
+        return (float(np.mean(x)), float(np.std(x))) if x.size else (math.nan, math.nan)
 
     groups: dict[str, list[dict]] = {}
     for r in rows:
@@ -35,10 +40,10 @@ def group_arms(rows: list[dict], suites: list[str]) -> dict[str, dict]:
     for arm, rs in groups.items():
         per = {}
         for s in suites:
-            means = np.array([r["suites"][s]["mean"] for r in rs], dtype=float)
-            dists = np.array([r["suites"][s].get("median_distance", np.nan) for r in rs], dtype=float)
-            per[s] = {"mean": float(np.mean(means)), "mean_std": float(np.std(means)),
-                      "median_distance": float(np.mean(dists)), "median_distance_std": float(np.std(dists))}
+            means = [float(r["suites"][s]["mean"]) for r in rs]
+            (m, m_std), (d, d_std) = mean_std(means), mean_std([r["suites"][s].get("median_distance", math.nan) for r in rs])
+            per[s] = {"mean": m, "mean_std": m_std, "median_distance": d, "median_distance_std": d_std,
+                      "evaluated": sum(map(math.isfinite, means))}
         out[arm] = {"runs": [Path(r["run"]).name for r in rs], "seeds": [r["seed"] for r in rs], "suites": per}
     return out
 

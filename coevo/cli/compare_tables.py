@@ -73,13 +73,21 @@ def print_comparison(rows: list[dict], arms: dict, suites: list[str], fmt: str, 
         a = Table("per arm: mean ± std over its runs (seeds)" + ", partition ensembles" * ensemble,
                   ["arm", "runs", *(f"{s} score" for s in suites), *(f"{s} distance m" for s in suites)])
         for name, g in arms.items():
-            a.rows.append([name, str(len(g["runs"])),
-                           *(f"{g['suites'][s]['mean']:.1f} ± {g['suites'][s]['mean_std']:.1f}" for s in suites),
-                           *(f"{g['suites'][s]['median_distance']:.1f} ± {g['suites'][s]['median_distance_std']:.1f}"
-                             for s in suites)])
+            a.rows.append([name, str(len(g["runs"])), *(_pm(g["suites"][s], "mean") for s in suites),
+                           *(_pm(g["suites"][s], "median_distance") for s in suites)])
+        partial = [f"{name} {s} {g['suites'][s]['evaluated']} of {len(g['runs'])}" for name, g in arms.items()
+                   for s in suites if g["suites"][s]["evaluated"] < len(g["runs"])]
+        a.notes = ["over the runs evaluated: " + "; ".join(partial)] if partial else []
         tables.append(a)
         tables += stats_tables(arms, suites, reference)
     print_tables(tables, fmt)
+
+
+def _pm(cell: dict, key: str) -> str:
+    """``mean ± std`` of an arm's suite cell (``compare_arms.group_arms``), "-" when no run was evaluated."""
+    import math
+
+    return f"{cell[key]:.1f} ± {cell[key + '_std']:.1f}" if math.isfinite(cell[key]) else "-"
 
 
 def _blanks(rows: list[dict], names: list[str], again: str) -> list[str]:

@@ -44,13 +44,8 @@ def evaluate(
         from coevo.run.load import load_run
         from coevo.terrains import terrain_list
 
-        run = load_run(archive, "last" if entry == ENSEMBLE else entry, what="--archive")
-        chosen, names, cfg = run.entry, run.param_names, run.config
-        members = [chosen]
-        if entry == ENSEMBLE:
-            from coevo.run.partition import generalists
-
-            members = generalists(run.archive, str(archive))
+        run = load_run(archive, entry, what="--archive", ensemble=True)
+        chosen, names, cfg, members = run.entry, run.param_names, run.config, run.members
         groups: dict[str, list[str]] = {}
         for s in suite:
             if s not in SUITES:

@@ -239,6 +239,13 @@ class RunConfig(_Model):
         replay an entry for unless told otherwise."""
         return self.training.validation_steps or self.env.episode_steps
 
+    @model_validator(mode="after")
+    def _restart_grows_popsize(self) -> "RunConfig":
+        if self.training.restart.enabled and "popsize" not in type(self.optimizer).model_fields:
+            raise ValueError(f"training.restart.enabled: optimizer {self.optimizer.kind!r} has no popsize to grow; "
+                             "turn restarts off or use an optimizer with one")
+        return self
+
 
 def _first(union: Any) -> type:
     """The first member of an ``Annotated[Union[...], discriminator]`` (the default)."""
@@ -286,7 +293,8 @@ def format_validation_error(err: ValidationError) -> str:
             msg = "unknown key"
         got = e.get("input")
         shown = "" if e["type"] in ("extra_forbidden", "missing") or isinstance(got, dict) else f" (got {quoted(got)})"
-        lines.append(f"{loc or 'config'}: {msg}{shown}")
+        named = not loc and " " not in msg.split(":", 1)[0]  # a check across sections names its own field
+        lines.append(f"{msg}{shown}" if named else f"{loc or 'config'}: {msg}{shown}")
     return lines[0] if len(lines) == 1 else lines[0] + f" (and {len(lines) - 1} more problem(s))"
 
 

@@ -99,8 +99,6 @@ class Algorithm:
         self.state = TrainerState(train_envs=all_train, val_envs=all_val)
         self.obs_stats = ObsStats()
         self.archive = Archive()
-        if t.restart.enabled and "popsize" not in type(config.optimizer).model_fields:
-            raise ValueError(f"training.restart.enabled: optimizer {config.optimizer.kind!r} has no popsize to grow")
         self.optimizer = self._new_optimizer(0)
 
     def _new_optimizer(self, phase: int, restarts: int = 0):

@@ -127,20 +127,22 @@ class Archive:
             self.since_improvement = 0
         return part
 
-    def select(self, which: str | int = "last") -> ArchiveEntry:
-        """``last`` (the generalist: the last entry), ``best`` (highest score), or an index."""
+    def select(self, which: str | int = "last", others: tuple[str, ...] = ()) -> ArchiveEntry:
+        """``last`` (the generalist: the last entry), ``best`` (highest score), or an
+        index; ``others``: the caller's further choices, named in the error."""
         if not self.entries:
             raise ValueError("the archive is empty: no validated individual has entered it yet")
         if which == "last":
             return self.entries[-1]
         if which == "best":
             return max(self.entries, key=lambda e: e.score)
+        allowed = ", ".join(("last", "best", *others))
         try:
             k = int(which)
         except (TypeError, ValueError):
-            raise ArgumentError("entry", f"must be last, best or an index 0..{len(self.entries) - 1} (got {which!r})") from None
+            raise ArgumentError("entry", f"must be {allowed} or an index 0..{len(self.entries) - 1} (got {which!r})") from None
         if not -len(self.entries) <= k < len(self.entries):
-            raise ArgumentError("entry", f"must be last, best or an index 0..{len(self.entries) - 1} (got {k})")
+            raise ArgumentError("entry", f"must be {allowed} or an index 0..{len(self.entries) - 1} (got {k})")
         return self.entries[k]
 
     # ------------------------------------------------------------------ (de)serialise

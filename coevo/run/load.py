@@ -6,7 +6,7 @@ a resume and ``coevo.load_walker`` start from.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -42,13 +42,21 @@ class LoadedRun:
     param_names: list[str]
     run_dir: Path
     config: "RunConfig"
+    members: list = field(default_factory=list)  # what is scored: [entry], or the ensemble's partition generalists
 
 
-def load_run(path: Path, entry: str | int = "last", what: str = "") -> LoadedRun:
+def load_run(path: Path, entry: str | int = "last", what: str = "", *, ensemble: bool = False) -> LoadedRun:
     """An archive entry (``last``: the generalist, ``best`` or an index) and its run,
-    from a run directory or its ``archive.json``; ``what`` starts the errors."""
+    from a run directory or its ``archive.json``; ``what`` starts the errors. With
+    ``ensemble``, ``entry`` may also be ``ensemble`` (``coevo.evaluation.ensemble``):
+    ``members`` are then the partition generalists and ``entry`` the last entry."""
+    from coevo.evaluation.ensemble import ENSEMBLE
     from coevo.run.archive import load_archive
+    from coevo.run.partition import generalists
 
     arch, names, run_dir = load_archive(Path(path))
     config = load_run_config(run_dir, what=what)
-    return LoadedRun(arch, arch.select(entry), names, run_dir, config)
+    if ensemble and entry == ENSEMBLE:
+        return LoadedRun(arch, arch.select("last"), names, run_dir, config, generalists(arch, str(path)))
+    chosen = arch.select(entry, others=(ENSEMBLE,) * ensemble)
+    return LoadedRun(arch, chosen, names, run_dir, config, [chosen])

@@ -117,6 +117,23 @@ def test_an_arm_of_one_seed_is_na(sweep, tmp_path):
     assert line.count("n/a (1 seed)") == 2 and "nan" not in line
 
 
+def test_an_arm_not_evaluated_is_a_dash_not_nan(sweep, tmp_path):
+    cut = tmp_path / "cut"
+    shutil.copytree(sweep, cut)
+    for name in ("wide-s0", "wide-s1", "wide-s2", "cma-s2"):
+        (cut / name / "evaluation-test.json").unlink()
+    doc = _json(str(cut))
+    assert doc["arms"]["wide"]["suites"]["test"]["mean"] is None and doc["arms"]["wide"]["suites"]["test"]["evaluated"] == 0
+    cma = doc["arms"]["cma"]["suites"]["test"]
+    scores = [r["suites"]["test"]["mean"] for r in doc["runs"] if r["arm"] == "cma"][:2]
+    assert cma["evaluated"] == 2 and math.isclose(cma["mean"], sum(scores) / 2)  # over the two evaluated
+    out = coevo("compare", str(cut), *EVAL, "--no-evaluate", extra_env={"COLUMNS": "80"}).stdout
+    assert "nan" not in out
+    (row,) = [l for l in out.splitlines() if l.split()[:2] == ["wide", "3"]]
+    assert row.split()[2:] == ["-", "-"], row
+    assert "over the runs evaluated: wide test 0 of 3; cma test 2 of 3" in " ".join(out.split())
+
+
 def test_the_plot_has_a_row_per_arm_and_a_bad_extension_is_one_line(sweep, tmp_path):
     import xml.etree.ElementTree as ET
 

@@ -118,3 +118,7 @@ def test_ensemble_of_a_run_without_partitions_is_one_line(command, tmp_path):
     assert p.returncode == 2 and "Traceback" not in p.stderr
     (line,) = p.stderr.strip().splitlines()
     assert line.startswith("error: --entry ensemble needs a partitioned run") and "use last, best or an index" in line
+    p = coevo(command, *args, "--entry", "nope", check=False)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    (line,) = p.stderr.strip().splitlines()
+    assert "--entry" in line and "must be last, best, ensemble or an index" in line, line

@@ -281,3 +281,53 @@ def test_sigkill_then_resume_across_a_restart_equals_uninterrupted(uninterrupted
     assert len(m.read_text().splitlines()) < len(recs), "the run finished before the kill: make it longer"
     coevo("train", "--resume", str(run), "--workers", "1", "-q")
     assert_same_run(run, full)
+
+
+NO_POPSIZE = '''
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from coevo.strategies import OPTIMIZERS
+from coevo.strategies.snes import SNES
+
+
+class FixedConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    kind: Literal["fixedlam"] = "fixedlam"
+    sigma0: float = Field(0.05, gt=0)
+
+
+class Fixed(SNES):
+    kind = "fixedlam"
+    Config = FixedConfig
+
+
+OPTIMIZERS.register("fixedlam", Fixed, "a plugin optimizer whose lambda is not configurable")
+'''
+
+
+def test_restarts_are_refused_before_any_worker_for_an_optimizer_without_popsize(tmp_path: Path):
+    """The check is the run config's: ``load_config``, ``coevo.train`` and the command
+    all refuse it in one line naming the field, before a run directory exists."""
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "noplugin.py").write_text(NO_POPSIZE)
+    script = ("import noplugin, sys\n"
+              "from coevo.config import ConfigError, load_config\n"
+              "try:\n"
+              "    load_config(overrides=['optimizer.kind=fixedlam', 'training.restart.enabled=true'])\n"
+              "except ConfigError as e:\n"
+              "    print(e); sys.exit(3)\n"
+              "print(load_config(overrides=['optimizer.kind=fixedlam']).optimizer.kind)\n")
+    env = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    p = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, env=env)
+    assert p.returncode == 3, p.stderr
+    assert p.stdout.strip().splitlines() == [
+        "training.restart.enabled: optimizer 'fixedlam' has no popsize to grow; "
+        "turn restarts off or use an optimizer with one"]
+    p = subprocess.run([sys.executable, "-c", script.replace(", 'training.restart.enabled=true'", "")],
+                       cwd=tmp_path, capture_output=True, text=True, env=env)
+    assert p.returncode == 0 and p.stdout.strip() == "fixedlam", p.stderr  # without restarts it is fine
