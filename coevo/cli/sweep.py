@@ -12,6 +12,8 @@ import shlex
 from coevo.cli._errors import fail, user_errors, writable_dir
 from coevo.cli.signals import STOPS, stoppable, stopped
 
+KEPT = "kept (finished, without its checkpoint: nothing to run)"
+
 
 @stoppable
 def sweep(
@@ -41,10 +43,12 @@ def sweep(
         points = plan(spec, base)
         check_sweep_out(out)  # before any run's checkpoint is looked for under it
         extra = _tracking(track, track_uri, out, make=False)
-        commands = {p.name: command(p, base, out, spec.workers, extra) for p in points}  # a changed point: one line
+        planned = {p.name: command(p, base, out, spec.workers, extra) for p in points}  # a changed point: one line
+        kept = [name for name, cmd in planned.items() if cmd is None]  # finished, kept without a checkpoint
+        commands = {name: cmd for name, cmd in planned.items() if cmd is not None}
         if dry_run:
-            for name, cmd in commands.items():
-                typer.echo(f"{name}: {shlex.join(['coevo', *cmd[3:]])}")
+            for name, cmd in planned.items():
+                typer.echo(f"{name}: " + (KEPT if cmd is None else shlex.join(['coevo', *cmd[3:]])))
             return
         if backend == "ray":
             from coevo.evaluation.ray_backend import INSTALL_HINT
@@ -60,6 +64,8 @@ def sweep(
     from coevo.cli.sweep_status import Status
 
     status = Status(out, commands)
+    for name in kept:
+        typer.echo(f"{name}: {KEPT}")
     again = _again(sweep_file, out, backend, address, parallel, cpus_per_run)
     again += "".join(f" {a} {shlex.quote(v)}" for a, v in (("--track", track), ("--track-uri", track_uri)) if v)
     try:
@@ -73,12 +79,13 @@ def sweep(
 
                 for name in commands:
                     status.started(name, "submitted to Ray: ")
-                codes = run_ray(points, base, out, workers=spec.workers, address=address, cpus_per_run=cpus_per_run,
+                todo = [p for p in points if p.name in commands]
+                codes = run_ray(todo, base, out, workers=spec.workers, address=address, cpus_per_run=cpus_per_run,
                                 on_done=status.done, extra=extra)
     except STOPS as exc:  # the runs are killed with the sweep; each resumes from its checkpoint
-        raise stopped(exc, f"{len(status.finished)} of {len(commands)} runs done; continue: {again}") from None
+        raise stopped(exc, f"{len(status.finished) + len(kept)} of {len(planned)} runs done; continue: {again}") from None
     failed = [n for n, c in codes.items() if c]
-    typer.echo(f"{len(codes) - len(failed)} of {len(codes)} runs done in {out}" + (f"; failed: {', '.join(failed)}" if failed else ""))
+    typer.echo(f"{len(codes) + len(kept) - len(failed)} of {len(planned)} runs done in {out}" + (f"; failed: {', '.join(failed)}" if failed else ""))
     if failed:
         raise typer.Exit(1)
 

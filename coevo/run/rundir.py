@@ -7,6 +7,8 @@ time, no run written over what is not a run, and its metrics.
 - `check_new_run_dir`: ``--out`` may be a new or empty directory, or one holding
   only what a run that never reached its first checkpoint wrote; anything else is
   refused (it may be another run's files or unrelated data).
+- `results_without_checkpoint`: a run kept without its checkpoint (as docs/ commits
+  runs): its results stand, nothing can continue it, and nothing starts over it.
 - `clean_stale_temp_files`: temp files of atomic writes cut by a kill.
 - `metrics_line`, `read_metrics`: ``metrics.jsonl``, one record a generation.
 
@@ -85,10 +87,37 @@ def check_new_run_dir(run_dir: Path, what: str = "") -> None:
         raise ValueError(f"{what + ' ' if what else ''}{run_dir}: not a directory")
     if (run_dir / CHECKPOINT_FILE).exists():
         raise FileExistsError(f"{what + ' ' if what else ''}{run_dir}: a run is already there; resume it instead")
+    kept = results_without_checkpoint(run_dir)
+    if kept is not None:
+        raise FileExistsError(f"{what + ' ' if what else ''}{run_dir}: holds a run's results ({len(kept)} generations) "
+                              "without its checkpoint: they can be evaluated, not continued or trained over; "
+                              "choose a new or empty directory")
     other = sorted(p.name for p in run_dir.iterdir() if p.name not in RUN_FILES and not _temp_file(p.name))
     if other:
         raise FileExistsError(f"{what + ' ' if what else ''}{run_dir}: not empty and not a coevo run (holds {', '.join(other[:3])}"
                               f"{', ...' if len(other) > 3 else ''}); choose a new or empty directory")
+
+
+def results_without_checkpoint(run_dir: Path) -> list[dict[str, Any]] | None:
+    """The metrics records of a run whose checkpoint was written and is not there (its
+    results kept without it), or None: a checkpoint is there, or there is at most what
+    a run writes before its first checkpoint (``checkpoint_every`` generations)."""
+    run_dir = Path(run_dir)
+    if os.path.lexists(run_dir / CHECKPOINT_FILE) or not (run_dir / METRICS_FILE).is_file():
+        return None
+    records = read_metrics(run_dir)
+    return records if len(records) > _checkpoint_every(run_dir) else None
+
+
+def _checkpoint_every(run_dir: Path) -> int:
+    """The run's ``checkpoint_every`` from its ``config.yaml`` (1, the default, when unreadable)."""
+    import yaml
+
+    try:
+        every = yaml.safe_load((Path(run_dir) / CONFIG_FILE).read_text(errors="replace")).get("checkpoint_every", 1)
+    except (OSError, ValueError, AttributeError, yaml.YAMLError):
+        return 1
+    return every if isinstance(every, int) and not isinstance(every, bool) and every >= 1 else 1
 
 
 _TEMP = re.compile(r"^\.(?P<name>[^/]+)\.[a-z0-9_]+\.tmp$")

@@ -129,24 +129,39 @@ def plan(spec: SweepSpec, base: Path | None) -> list[Point]:
     return points
 
 
-def command(point: Point, base: Path | None, out: Path, workers: int, extra: tuple[str, ...] = ()) -> list[str]:
+def command(point: Point, base: Path | None, out: Path, workers: int,
+            extra: tuple[str, ...] = ()) -> list[str] | None:
     """The ``coevo train`` command of a point: where a checkpoint exists, a resume
     with the sweep's ``budget.*`` overrides (a larger budget extends the run); a
     sweep whose config for the point changed otherwise is refused (ConfigError
-    naming the field), since that run is not the point any more."""
+    naming the field), since that run is not the point any more. None: the point's
+    run finished and was kept without its checkpoint (runs committed to a
+    repository, copied in): nothing to do; asked to go further, it is refused."""
+    from coevo.run.rundir import results_without_checkpoint
+
     run = Path(out) / point.name
     cli = [sys.executable, "-m", "coevo.cli", "train"]
-    if (run / CHECKPOINT_FILE).is_file():
+    kept = results_without_checkpoint(run)
+    if (run / CHECKPOINT_FILE).is_file() or kept is not None:
         from coevo.run.checkpoint import check_resumable
         from coevo.config import load_config
         from coevo.run.load import load_run_config
 
         now = load_config(base, [*point.overrides, f"seed={point.seed}"]).model_dump(mode="json")
-        saved = load_run_config(run).model_dump(mode="json")
+        saved_cfg = load_run_config(run)
+        saved = saved_cfg.model_dump(mode="json")
         check_resumable(saved, now, f"the sweep ({point.name})")
         budget = [x for k, v in now["budget"].items() if v is not None and v != saved["budget"].get(k)
                   for x in ("--set", f"budget.{k}={v}")]  # a budget raised in the sweep or in its base
-        return [*cli, "--resume", str(run), *budget, "--workers", str(workers), *extra, "-q"]
+        if kept is None:
+            return [*cli, "--resume", str(run), *budget, "--workers", str(workers), *extra, "-q"]
+        from coevo.run.budget import finished_by
+
+        if budget or not finished_by(kept, saved_cfg.budget):
+            raise ValueError(f"{point.name}: {run} holds {len(kept)} generations without their checkpoint, "
+                             + ("and the sweep's budget is larger" if budget else "and the run had not finished")
+                             + "; nothing can continue it: put its checkpoint.npz back or move the run away")
+        return None
     cfg = ["--config", str(base)] if base is not None else []
     sets = [x for o in point.overrides for x in ("--set", o)]
     return [*cli, *cfg, *sets, "--seed", str(point.seed), "--out", str(run), "--workers", str(workers), *extra, "-q"]
@@ -306,8 +321,10 @@ def run_ray(points: list[Point], base: Path | None, out: Path, *, workers: int, 
 def _ray_point(point: Point, base: Path | None, out: Path, workers: int, extra: tuple[str, ...] = ()) -> int:
     """One point, in a Ray worker: ``coevo train`` (or, on a retry after a lost node,
     its resume) as a child process."""
-    err = error_file(out, point.name)
-    proc = _launch(command(point, base, out, workers, extra), err)
+    err, cmd = error_file(out, point.name), command(point, base, out, workers, extra)
+    if cmd is None:  # kept without its checkpoint (the driver leaves such points out)
+        return 0
+    proc = _launch(cmd, err)
     code = proc.wait()
     _settle(err, code)
     return code

@@ -52,6 +52,15 @@ def test_a_new_run_goes_only_where_nothing_else_is(tmp_path: Path):
         check_new_run_dir(tmp_path)
     assert clean_stale_temp_files(tmp_path) == [".archive.npz.abc.tmp"]
     assert not (tmp_path / ".archive.npz.abc.tmp").exists()
+    (tmp_path / "checkpoint.npz").unlink()
+    record = '{"generation": %d, "total_evaluations": 1, "total_env_steps": 1}\n'
+    (tmp_path / "metrics.jsonl").write_text(record % 0)
+    check_new_run_dir(tmp_path)  # one generation, killed before its checkpoint was written
+    (tmp_path / "metrics.jsonl").write_text(record % 0 + record % 1)
+    with pytest.raises(FileExistsError, match=r"results \(2 generations\) without its checkpoint"):
+        check_new_run_dir(tmp_path)  # a checkpoint was written, and is gone: results kept without it
+    (tmp_path / "config.yaml").write_text("seed: 0\ncheckpoint_every: 5\n")
+    check_new_run_dir(tmp_path)  # a run checkpointing every 5 generations had not reached its first
 
 
 def test_provenance_records_versions_machine_and_command(tmp_path: Path):

@@ -87,6 +87,38 @@ def test_a_killed_sweep_leaves_nothing_running_and_resumes(tmp_path: Path):
         assert (out / name / "checkpoint.npz").is_file()
 
 
+def test_runs_kept_without_their_checkpoints_count_as_done_and_are_never_trained_over(tmp_path: Path):
+    """A sweep committed to a repository keeps its runs' results, not their checkpoints:
+    re-run (another session, another machine), it keeps those runs as they are."""
+    sweep, out = write_sweep(tmp_path), tmp_path / "out"
+    coevo("sweep", str(sweep), "--out", str(out), "--parallel", "2")
+    for run in out.glob("*-s*"):
+        (run / "checkpoint.npz").unlink()
+    (out / "both-s3" / "evaluation-test.json").write_text("{}")  # a committed run carries its evaluation cache
+    before = {r.name: (r / "metrics.jsonl").read_text() for r in out.glob("*-s*")}
+    p = coevo("sweep", str(sweep), "--out", str(out), "--parallel", "2")
+    assert p.stdout.count("kept (finished, without its checkpoint") == 4 and "4 of 4 runs done" in p.stdout
+    assert {r.name: (r / "metrics.jsonl").read_text() for r in out.glob("*-s*")} == before
+    assert not any((r / "checkpoint.npz").exists() for r in out.glob("*-s*"))
+    # one point gone: only it runs
+    import shutil
+
+    shutil.rmtree(out / "flat-s4")
+    p = coevo("sweep", str(sweep), "--out", str(out), "--parallel", "2")
+    assert p.stdout.count(": kept (") == 3, p.stdout
+    assert "flat-s4: started" in p.stdout and "4 of 4 runs done" in p.stdout
+    # further than a kept run went: refused in one line naming the point, nothing run
+    sweep.write_text(SWEEP.format(generations=4))
+    p = coevo("sweep", str(sweep), "--out", str(out), check=False)
+    assert p.returncode != 0 and len(p.stderr.strip().splitlines()) == 1, p.stderr
+    assert "both-s3" in p.stderr and "without their checkpoint" in p.stderr and "Traceback" not in p.stderr
+    assert (out / "both-s3" / "metrics.jsonl").read_text() == before["both-s3"]
+    # and coevo train does not start over a kept run
+    q = coevo("train", "-c", str(tmp_path / "tiny.toml"), "--out", str(out / "both-s4"), "--workers", "1", check=False)
+    assert q.returncode != 0 and "without its checkpoint" in q.stderr and len(q.stderr.strip().splitlines()) == 1
+    assert (out / "both-s4" / "metrics.jsonl").read_text() == before["both-s4"]
+
+
 @pytest.mark.parametrize("text, needle", [
     ("seeds = [1]\n", "arms"),
     ("seeds = []\n[arms.a]\n", "seeds"),
