@@ -41,7 +41,7 @@ def sweep(
 
         spec, base = load_sweep(sweep_file)
         points = plan(spec, base)
-        check_sweep_out(out)  # before any run's checkpoint is looked for under it
+        check_sweep_out(out, tuple(p.name for p in points))  # before any run's checkpoint is looked for under it
         extra = _tracking(track, track_uri, out, make=False)
         planned = {p.name: command(p, base, out, spec.workers, extra) for p in points}  # a changed point: one line
         kept = [name for name, cmd in planned.items() if cmd is None]  # finished, kept without a checkpoint

@@ -176,9 +176,10 @@ def write_plan(out: Path, sweep_file: Path, spec: SweepSpec, points: list[Point]
     atomic_write_bytes(Path(out) / SWEEP_FILE, json.dumps(doc, indent=1).encode())
 
 
-def check_sweep_out(out: Path) -> None:
-    """``--out`` of a sweep is new, empty, or a sweep's directory (its ``sweep.json``:
-    re-running continues it); a run directory or other files are refused (ValueError)."""
+def check_sweep_out(out: Path, runs: tuple[str, ...] = ()) -> None:
+    """``--out`` of a sweep is new, empty, a sweep's directory (its ``sweep.json``:
+    re-running continues it) or holds only directories named as its ``runs`` (runs
+    of the same configs copied in); a run directory or other files are refused (ValueError)."""
     from coevo.run.rundir import CONFIG_FILE
 
     out = Path(out)
@@ -191,7 +192,7 @@ def check_sweep_out(out: Path) -> None:
         return
     if (out / CONFIG_FILE).exists() or (out / CHECKPOINT_FILE).exists():
         raise ValueError(f"--out {out}: a run directory, not a sweep's; choose a new or empty directory")
-    other = sorted(p.name for p in out.iterdir())
+    other = sorted(p.name for p in out.iterdir() if not (p.name in runs and p.is_dir() and not p.is_symlink()))
     if other:
         raise ValueError(f"--out {out}: not empty and not a sweep (holds {', '.join(other[:3])}"
                          f"{', ...' if len(other) > 3 else ''}); choose a new or empty directory")

@@ -100,8 +100,17 @@ def test_runs_kept_without_their_checkpoints_count_as_done_and_are_never_trained
     assert p.stdout.count("kept (finished, without its checkpoint") == 4 and "4 of 4 runs done" in p.stdout
     assert {r.name: (r / "metrics.jsonl").read_text() for r in out.glob("*-s*")} == before
     assert not any((r / "checkpoint.npz").exists() for r in out.glob("*-s*"))
-    # one point gone: only it runs
+    # runs copied into a new directory: a sweep there keeps them (no plan there yet)
     import shutil
+
+    fresh = tmp_path / "fresh"
+    shutil.copytree(out / "both-s3", fresh / "both-s3")
+    p = coevo("sweep", str(sweep), "--out", str(fresh), "--dry-run")
+    assert "both-s3: kept (" in p.stdout and "both-s4: coevo train" in p.stdout
+    (fresh / "notes.txt").write_text("mine")
+    p = coevo("sweep", str(sweep), "--out", str(fresh), "--dry-run", check=False)
+    assert p.returncode != 0 and "not a sweep (holds notes.txt)" in p.stderr
+    # one point gone: only it runs
 
     shutil.rmtree(out / "flat-s4")
     p = coevo("sweep", str(sweep), "--out", str(out), "--parallel", "2")
