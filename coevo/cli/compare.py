@@ -136,16 +136,16 @@ def compare(
                 raise ValueError(f"--suite {s!r}: unknown; known: {', '.join(SUITES.names())}")
         from coevo.cli.compare_arms import METHODS, arm_statistics, check_reference, group_arms
 
-        expanded = _expand_sweeps(runs)
-        arms = {a: None for _, a in expanded if a is not None}
+        expanded = _expand_sweeps(runs, entry)
+        arms = {a: None for _, a, _ in expanded if a is not None}
         reference = check_reference(arms, reference)  # before any evaluation
         rows = []
         with Steps("compare", quiet=quiet) as show:
-            for r, _ in expanded:
-                rows.append(run_summary(r, suites, entry=entry, episodes=episodes, workers=workers,
+            for r, _, e in expanded:
+                rows.append(run_summary(r, suites, entry=e, episodes=episodes, workers=workers,
                                         evaluate=not no_evaluate, steps=steps,
                                         progress=show.callback(f"{Path(r).name}")))
-    for row, (_, arm) in zip(rows, expanded):
+    for row, (_, arm, _) in zip(rows, expanded):
         row["arm"] = arm
     arms = group_arms(rows, suites)
     if arms:
@@ -166,9 +166,8 @@ def compare(
         doc = {"suites": suites, "runs": runs_doc, **({"arms": arms} if arms else {}), **stats}
         typer.echo(json.dumps(_json_safe(doc), indent=1, allow_nan=False))  # NaN is not JSON: null
         return
-    again = [f"--steps {steps}"] * bool(steps) + [f"--episodes {episodes}"] * (episodes != 1) + \
-        [f"--entry {entry}"] * (entry != "last")
-    print_comparison(rows, arms, suites, fmt, again=" ".join(again), reference=reference)
+    again = [f"--steps {steps}"] * bool(steps) + [f"--episodes {episodes}"] * (episodes != 1)
+    print_comparison(rows, arms, suites, fmt, again=" ".join(again), reference=reference, entry=entry)
 
 
 def _check_plot(path: Path) -> None:
@@ -197,19 +196,30 @@ def _json_safe(value):
     return value
 
 
-def _expand_sweeps(paths: list[Path]) -> list[tuple[Path, str | None]]:
-    """Each path as given, or a sweep directory's runs that exist, with their arm."""
+def _expand_sweeps(paths: list[Path], entry: str) -> list[tuple[Path, str | None, str]]:
+    """Each path as given, or a sweep directory's runs that exist, with their arm, and
+    the entry each is read at. ``--entry ensemble`` on a sweep reads each run of an arm
+    that partitions both ways: its generalist in the arm, and its ensemble in the arm
+    ``<arm> ensemble``; runs of other arms, their generalist (``last``)."""
+    from coevo.evaluation.ensemble import ENSEMBLE
+    from coevo.run.load import load_run_config
     from coevo.run.rundir import CONFIG_FILE
     from coevo.run.sweep import read_plan
 
-    out: list[tuple[Path, str | None]] = []
+    out: list[tuple[Path, str | None, str]] = []
     for p in paths:
         doc = read_plan(p) if Path(p).is_dir() else None
         if doc is None:
-            out.append((Path(p), None))
+            out.append((Path(p), None, entry))
             continue
         runs = [(Path(p) / r["name"], r["arm"]) for r in doc["runs"] if (Path(p) / r["name"] / CONFIG_FILE).is_file()]
         if not runs:
             raise ValueError(f"{p}: a sweep directory with no run started yet")
-        out += runs
+        for run, arm in runs:
+            if entry != ENSEMBLE:
+                out.append((run, arm, entry))
+                continue
+            out.append((run, arm, "last"))
+            if load_run_config(run).training.partition.enabled:
+                out.append((run, f"{arm} {ENSEMBLE}", ENSEMBLE))
     return out

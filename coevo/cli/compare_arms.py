@@ -140,7 +140,9 @@ def plot_panels(rows: list[dict], suites: list[str], names: list[str], what: dic
             values.append(line)
         title = f"{s} ({what.get(s, s)}), {len(terrains)} terrains"
         title += "".join(f"; {x.removeprefix('terrains: ')}" for x in legend)  # what the labels' values are
-        if any("reading" in r.get("entry", {}) for r in rows):
+        if all("reading" in r.get("entry", {}) for r in rows):
             title += "; each run read as the ensemble of its partition generalists"
+        elif any("reading" in r.get("entry", {}) for r in rows):
+            title += "; '... ensemble': per terrain the best of the runs' partition generalists"
         panels.append(Panel(title, list(groups), terrains, [labels[t] for t in terrains], values))
     return panels

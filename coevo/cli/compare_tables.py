@@ -12,9 +12,18 @@ SETUP = ("optimizer", "encoder", "constraints", "schedule", "seed")
 
 
 def run_names(rows: list[dict]) -> list[str]:
-    """Each run's directory name, or its whole path where two names are the same."""
-    names = [Path(r["run"]).name for r in rows]
-    return [n if names.count(n) == 1 else r["run"] for n, r in zip(names, rows)]
+    """Each run's directory name, or its whole path where two names are the same;
+    `` ensemble`` after it where the row reads the run as its partition ensemble."""
+    def mark(r: dict) -> str:
+        return " ensemble" if is_ensemble(r) else ""
+
+    names = [Path(r["run"]).name + mark(r) for r in rows]
+    return [n if names.count(n) == 1 else r["run"] + mark(r) for n, r in zip(names, rows)]
+
+
+def is_ensemble(row: dict) -> bool:
+    """Whether a compare row reads its run as the ensemble of its partition generalists."""
+    return "reading" in row.get("entry", {})
 
 
 def _groups(rows: list[dict], suites: list[str]) -> list[tuple[str, str | None]]:
@@ -32,7 +41,7 @@ def _head(s: str, k: str | None) -> str:
 
 
 def print_comparison(rows: list[dict], arms: dict, suites: list[str], fmt: str, again: str = "",
-                     reference: str | None = None) -> None:
+                     reference: str | None = None, entry: str = "last") -> None:
     names = run_names(rows)
     groups = _groups(rows, suites)
     if fmt == "csv":
@@ -54,20 +63,21 @@ def print_comparison(rows: list[dict], arms: dict, suites: list[str], fmt: str, 
     runs.rows = [[n, *(str(r[c]) for c in setup), str(r["generations"]), f"{r['evaluations']:,}",
                   f"{r['env_steps']:,}"] for n, r in zip(names, rows)]
     runs.notes = [("all runs: " if len(rows) > 1 else "setup: ") + ", ".join(same)] if same else []
-    ensemble = any("reading" in r["entry"] for r in rows)
+    ensemble = all(map(is_ensemble, rows))  # every row; some: they say so by name
     who = "the partition ensemble" if ensemble else "the generalist"
     score = Table(f"score of {who} (mean ± std over the environments)", ["run", *(_head(s, k) for s, k in groups)])
     dist = Table("median distance walked (m)" + ", partition ensemble" * ensemble, ["run", *(_head(s, k) for s, k in groups)])
-    if ensemble:
-        runs.notes.append("each run read as an ensemble of its partition generalists, per terrain the best of them "
+    if any(map(is_ensemble, rows)):
+        runs.notes.append(("each run" if ensemble else "'... ensemble': the run")
+                          + " read as an ensemble of its partition generalists, per terrain the best of them "
                           "(archive entries " + "; ".join(f"{n}: {', '.join(str(m['index']) for m in r['entry']['members'])}"
-                                                          for n, r in zip(names, rows)) + ")")
+                                                          for n, r in zip(names, rows) if is_ensemble(r)) + ")")
     for n, r in zip(names, rows):
         cells = [_cell(r, s, k) for s, k in groups]
         score.rows.append([n, *("-" if d is None else f"{d['mean']:.1f} ± {d['std']:.1f}" for d in cells)])
         dist.rows.append([n, *("-" if d is None else f"{d.get('median_distance', float('nan')):.1f}" for d in cells)])
     dist.notes = [", ".join(f"{s}: {LABEL.get(s, s)}" for s in suites) + "; a type: that suite's terrains of the type"]
-    dist.notes += _blanks(rows, names, again)
+    dist.notes += _blanks(rows, names, again, entry)
     tables = [runs, score, dist]
     if arms:
         a = Table("per arm: mean ± std over its runs (seeds)" + ", partition ensembles" * ensemble,
@@ -90,12 +100,14 @@ def _pm(cell: dict, key: str) -> str:
     return f"{cell[key]:.1f} ± {cell[key + '_std']:.1f}" if math.isfinite(cell[key]) else "-"
 
 
-def _blanks(rows: list[dict], names: list[str], again: str) -> list[str]:
-    """One line per run and suite left blank (``--no-evaluate``): why, and the command that fills it."""
+def _blanks(rows: list[dict], names: list[str], again: str, entry: str = "last") -> list[str]:
+    """One line per run and suite left blank (``--no-evaluate``): why, and the command
+    that fills it (``again``: the options besides ``--entry``, which is each row's)."""
     out = []
     for n, r in zip(names, rows):
+        row_entry = "ensemble" if is_ensemble(r) else ("last" if entry == "ensemble" else entry)
+        opts = "".join(f" {o}" for o in (again, f"--entry {row_entry}" * (row_entry != "last")) if o)
         for s, why in r.get("blanks", {}).items():
-            opts = f" {again}" if again else ""
             out.append(f"- {n} {s}: {why}; fill it: coevo compare {r['run']} --suite {s}{opts}")
     return out
 

@@ -23,7 +23,8 @@ ENSEMBLE = "ensemble"
 
 def ensemble_label(members: Sequence[Any]) -> str:
     """What the ensemble of ``members`` (archive entries) is, wherever it is shown."""
-    return (f"ensemble of {len(members)} partition generalists (archive entries "
+    n = len(members)
+    return (f"ensemble of {n} partition generalist{'s' * (n != 1)} (archive entr{'ies' if n != 1 else 'y'} "
             f"{', '.join(str(e.index) for e in members)}): per terrain the best of them")
 
 

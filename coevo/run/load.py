@@ -49,7 +49,8 @@ def load_run(path: Path, entry: str | int = "last", what: str = "", *, ensemble:
     """An archive entry (``last``: the generalist, ``best`` or an index) and its run,
     from a run directory or its ``archive.json``; ``what`` starts the errors. With
     ``ensemble``, ``entry`` may also be ``ensemble`` (``coevo.evaluation.ensemble``):
-    ``members`` are then the partition generalists and ``entry`` the last entry."""
+    ``members`` are then the partition generalists (a partitioning run with no partition
+    yet: its last entry, the generalist of the environments it holds) and ``entry`` the last entry."""
     from coevo.evaluation.ensemble import ENSEMBLE
     from coevo.run.archive import load_archive
     from coevo.run.partition import generalists
@@ -57,6 +58,8 @@ def load_run(path: Path, entry: str | int = "last", what: str = "", *, ensemble:
     arch, names, run_dir = load_archive(Path(path))
     config = load_run_config(run_dir, what=what)
     if ensemble and entry == ENSEMBLE:
-        return LoadedRun(arch, arch.select("last"), names, run_dir, config, generalists(arch, str(path)))
+        last = arch.select("last")
+        members = [last] if config.training.partition.enabled and not arch.partitions else generalists(arch, str(path))
+        return LoadedRun(arch, last, names, run_dir, config, members)
     chosen = arch.select(entry, others=(ENSEMBLE,) * ensemble)
     return LoadedRun(arch, chosen, names, run_dir, config, [chosen])

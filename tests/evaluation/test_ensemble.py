@@ -122,3 +122,33 @@ def test_ensemble_of_a_run_without_partitions_is_one_line(command, tmp_path):
     assert p.returncode == 2 and "Traceback" not in p.stderr
     (line,) = p.stderr.strip().splitlines()
     assert "--entry" in line and "must be last, best, ensemble or an index" in line, line
+
+
+@pytest.mark.slow
+def test_a_sweep_reads_its_partitioning_arm_both_ways_and_the_others_as_generalists(tmp_path):
+    """``compare SWEEP --entry ensemble``: the thesis's two readings of a partitioned
+    run (its last generalist, and per terrain the best of its partition generalists)
+    beside arms that do not partition, in one table and one set of statistics."""
+    (tmp_path / "p.toml").write_text(PARTITIONED)
+    (tmp_path / "s.toml").write_text('base = "p.toml"\nseeds = [3, 4]\n[arms.part]\n'
+                                     '[arms.plain]\nset = ["training.partition.enabled=false"]\n')
+    out = tmp_path / "sweep"
+    coevo("sweep", str(tmp_path / "s.toml"), "--out", str(out), "--parallel", "2", timeout=600)
+    ev = ("--suite", "test", "--steps", "20", "--workers", "1", "-q")
+    doc = json.loads(coevo("compare", str(out), *ev, "--entry", "ensemble", "--json").stdout)
+    assert list(doc["arms"]) == ["part", "part ensemble", "plain"]
+    readings = [(Path(r["run"]).name, r["arm"], "reading" in r["entry"]) for r in doc["runs"]]
+    assert readings == [("part-s3", "part", False), ("part-s3", "part ensemble", True), ("part-s4", "part", False),
+                        ("part-s4", "part ensemble", True), ("plain-s3", "plain", False), ("plain-s4", "plain", False)]
+    # each reading is what the run alone gives at that entry
+    for name, entry in (("part-s3", "ensemble"), ("part-s3", "last"), ("plain-s4", "last")):
+        alone = json.loads(coevo("compare", str(out / name), *ev, "--entry", entry, "--json").stdout)["runs"][0]
+        row = next(r for r in doc["runs"] if Path(r["run"]).name == name and ("reading" in r["entry"]) == (entry == "ensemble"))
+        assert row["suites"]["test"]["median_distance"] == alone["suites"]["test"]["median_distance"]
+    # the ensemble never scores below the generalist it holds
+    for k in (0, 2):
+        last, ens = doc["runs"][k], doc["runs"][k + 1]
+        assert ens["suites"]["test"]["mean"] >= last["suites"]["test"]["mean"] - 1e-9
+    assert doc["statistics"]["reference"] == "part"
+    table = coevo("compare", str(out), *ev, "--entry", "ensemble", "--no-evaluate", extra_env={"COLUMNS": "80"}).stdout
+    assert "part-s3 ensemble" in table and "'... ensemble': the run read as an ensemble" in " ".join(table.split())
