@@ -39,12 +39,10 @@ def run_summary(run_dir: Path, suites: list[str], *, entry: str, episodes: int, 
     from coevo.run.provenance import read_provenance
     from coevo.run.rundir import read_metrics
 
-    spent = {"generations": 0, "evaluations": 0, "env_steps": 0}
-    records = read_metrics(rdir) if (rdir / METRICS_FILE).is_file() else []  # a cut last line is skipped
-    if records:
-        last = records[-1]
-        spent = {"generations": last["generation"] + 1, "evaluations": last["total_evaluations"],
-                 "env_steps": last["total_env_steps"]}
+    from coevo.run.budget import spent_by
+
+    done = spent_by(read_metrics(rdir) if (rdir / METRICS_FILE).is_file() else [])  # a cut last line is skipped
+    spent = {"generations": done.generation, "evaluations": done.evaluations, "env_steps": done.env_steps}
     made = read_provenance(rdir)
     row = {
         "run": str(run_dir),

@@ -22,6 +22,11 @@ MEASURES = {"median_distance": "median distance (m)", "walks": "share of terrain
 """Each run's value the statistics are on: its suite summary's key, and what it is."""
 
 
+def is_ensemble(row: dict) -> bool:
+    """Whether a compare row reads its run as the ensemble of its partition generalists."""
+    return "reading" in row.get("entry", {})
+
+
 def group_arms(rows: list[dict], suites: list[str]) -> dict[str, dict]:
     """Per arm of the sweeps among ``rows`` (in their order): its runs and, per
     suite, the mean and std over them of each run's score mean and median distance,
@@ -140,9 +145,9 @@ def plot_panels(rows: list[dict], suites: list[str], names: list[str], what: dic
             values.append(line)
         title = f"{s} ({what.get(s, s)}), {len(terrains)} terrains"
         title += "".join(f"; {x.removeprefix('terrains: ')}" for x in legend)  # what the labels' values are
-        if all("reading" in r.get("entry", {}) for r in rows):
+        if all(map(is_ensemble, rows)):
             title += "; each run read as the ensemble of its partition generalists"
-        elif any("reading" in r.get("entry", {}) for r in rows):
+        elif any(map(is_ensemble, rows)):
             title += "; '... ensemble': per terrain the best of the runs' partition generalists"
         panels.append(Panel(title, list(groups), terrains, [labels[t] for t in terrains], values))
     return panels

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from coevo.cli.compare_arms import is_ensemble
 from coevo.cli.tables import Table, print_tables, write_csv
 
 LABEL = {"train": "interpolation", "test": "extrapolation"}
@@ -19,11 +20,6 @@ def run_names(rows: list[dict]) -> list[str]:
 
     names = [Path(r["run"]).name + mark(r) for r in rows]
     return [n if names.count(n) == 1 else r["run"] + mark(r) for n, r in zip(names, rows)]
-
-
-def is_ensemble(row: dict) -> bool:
-    """Whether a compare row reads its run as the ensemble of its partition generalists."""
-    return "reading" in row.get("entry", {})
 
 
 def _groups(rows: list[dict], suites: list[str]) -> list[tuple[str, str | None]]:

@@ -110,12 +110,13 @@ def results_without_checkpoint(run_dir: Path) -> list[dict[str, Any]] | None:
 
 
 def _checkpoint_every(run_dir: Path) -> int:
-    """The run's ``checkpoint_every`` from its ``config.yaml`` (1, the default, when unreadable)."""
-    import yaml
+    """The run's ``checkpoint_every`` from its ``config.yaml`` (1, the default, when
+    unreadable), read by the config files' guarded reader (a run copied in may be anyone's)."""
+    from coevo.config.document import read_config_file
 
     try:
-        every = yaml.safe_load((Path(run_dir) / CONFIG_FILE).read_text(errors="replace")).get("checkpoint_every", 1)
-    except (OSError, ValueError, AttributeError, yaml.YAMLError):
+        every = read_config_file(Path(run_dir) / CONFIG_FILE).get("checkpoint_every", 1)
+    except (OSError, ValueError, AttributeError):
         return 1
     return every if isinstance(every, int) and not isinstance(every, bool) and every >= 1 else 1
 
