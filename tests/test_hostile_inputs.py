@@ -27,15 +27,6 @@ def one_line(p) -> str:
     return lines[0]
 
 
-@pytest.fixture(scope="module")
-def finished(tmp_path_factory) -> Path:
-    """A two-generation run, copied by the tests that change it."""
-    tmp = tmp_path_factory.mktemp("hostile")
-    run = tmp / "run"
-    coevo("train", "--config", str(write_tiny(tmp, generations=2)), "--out", str(run), "--workers", "1", "-q")
-    return run
-
-
 @pytest.fixture
 def run_copy(finished, tmp_path) -> Path:
     run = tmp_path / "run"
@@ -437,8 +428,10 @@ def test_an_empty_saved_config_or_validation_list_is_refused(run_copy):
     from coevo.config import ConfigError, load_config
     from coevo.run.load import load_run_config
 
-    with pytest.raises(ConfigError, match="validation_terrains: an empty list"):
+    with pytest.raises(ConfigError, match=r"validation_terrains: an empty list.*\(V = E or validation_suite\)"):
         load_config(None, ["training.validation_terrains=[]"])
+    with pytest.raises(ConfigError, match=r"training.terrains: an empty list.*\(train on the suite\)"):
+        load_config(None, ["training.terrains=[]"])
     (run_copy / "config.yaml").write_text("")
     with pytest.raises(ConfigError, match="config.yaml: empty"):
         load_run_config(run_copy)

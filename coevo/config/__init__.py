@@ -184,18 +184,12 @@ class TrainingConfig(_Model):
     partition: PartitionConfig = Field(default_factory=PartitionConfig)
     restart: RestartConfig = Field(default_factory=RestartConfig)
 
-    @field_validator("terrains")
+    @field_validator("terrains", "validation_terrains")
     @classmethod
-    def _some_terrains(cls, terrains: list[str] | None) -> list[str] | None:
+    def _some_terrains(cls, terrains: list[str] | None, info) -> list[str] | None:
         if terrains is not None and not terrains:
-            raise ValueError("an empty list; give terrain specs, or leave it unset to train on the suite")
-        return terrains
-
-    @field_validator("validation_terrains")
-    @classmethod
-    def _some_validation_terrains(cls, terrains: list[str] | None) -> list[str] | None:
-        if terrains is not None and not terrains:
-            raise ValueError("an empty list; give terrain specs, or leave it unset (None: V = E or validation_suite)")
+            unset = "train on the suite" if info.field_name == "terrains" else "V = E or validation_suite"
+            raise ValueError(f"an empty list; give terrain specs, or leave it unset ({unset})")
         return terrains
 
     @model_validator(mode="after")

@@ -52,14 +52,6 @@ def test_values_that_used_to_crash_or_make_nonsense(tmp_path: Path, setting: str
     assert not out.exists()
 
 
-@pytest.fixture(scope="module")
-def done(tmp_path_factory) -> Path:
-    tmp = tmp_path_factory.mktemp("done")
-    run = tmp / "run"
-    coevo("train", "--config", str(write_tiny(tmp, generations=2)), "--out", str(run), "--workers", "1", "-q")
-    return run
-
-
 def copy_run(src: Path, dst: Path) -> Path:
     dst.mkdir()
     for name, data in files_of(src).items():
@@ -83,8 +75,8 @@ def pickled_npz() -> bytes:
     ("archive.json", b"[]", "evaluate", "not a coevo archive"),
     ("archive.json", b"\xff\xfe\x00garbage", "evaluate", "archive.json"),
 ])
-def test_corrupt_run_files(done: Path, tmp_path: Path, name: str, content, command: str, needle: str):
-    run = copy_run(done, tmp_path / "copy")
+def test_corrupt_run_files(finished: Path, tmp_path: Path, name: str, content, command: str, needle: str):
+    run = copy_run(finished, tmp_path / "copy")
     path = run / name
     if content == "cut":
         data = path.read_bytes()
@@ -139,7 +131,7 @@ def test_a_full_disk_is_one_line(tmp_path: Path):
 
 
 @pytest.mark.parametrize("suffix, needle", [(".gif", "File too large"), (".mp4", "is the disk full?")])
-def test_a_full_disk_during_a_render_is_one_line_and_leaves_no_file(done: Path, tmp_path: Path, suffix, needle):
+def test_a_full_disk_during_a_render_is_one_line_and_leaves_no_file(finished: Path, tmp_path: Path, suffix, needle):
     """GIF: encoded in memory, so the failed write is one error (imageio's writer used to
     raise again from its destructor). MP4: ffmpeg's exit status is not checked by imageio,
     so the frames written are counted; a cut video is never renamed into place."""
@@ -151,7 +143,7 @@ def test_a_full_disk_during_a_render_is_one_line_and_leaves_no_file(done: Path, 
         resource.setrlimit(resource.RLIMIT_FSIZE, (8_000, 8_000))
 
     out = tmp_path / f"x{suffix}"
-    p = subprocess.run([*entry_point(), "render", "--archive", str(done), "--seconds", "2", "--out", str(out), "-q"],
+    p = subprocess.run([*entry_point(), "render", "--archive", str(finished), "--seconds", "2", "--out", str(out), "-q"],
                        capture_output=True, text=True, preexec_fn=limit, timeout=300)
     refused(p, needle)
     assert list(tmp_path.iterdir()) == []
@@ -163,8 +155,8 @@ def test_a_full_disk_during_a_render_is_one_line_and_leaves_no_file(done: Path, 
     (["render", "--width", "0", "--out", "x.gif"], "--width"),  # 0 is not the default size
     (["render", "--height", "0", "--out", "x.gif"], "--width"),  # the message names width and height
 ])
-def test_render_arguments(done: Path, tmp_path: Path, args, needle: str):
-    p = coevo(*args[:1], "--archive", str(done), *args[1:], cwd=tmp_path, check=False)
+def test_render_arguments(finished: Path, tmp_path: Path, args, needle: str):
+    p = coevo(*args[:1], "--archive", str(finished), *args[1:], cwd=tmp_path, check=False)
     refused(p, needle)
     assert not (tmp_path / "x.gif").exists()
 
@@ -175,8 +167,8 @@ def test_render_terrain_writes_png_only(tmp_path: Path):
     assert not (tmp_path / "x.jpg").exists()
 
 
-def test_compare_passes_over_a_cut_metrics_line(done: Path, tmp_path: Path):
-    run = copy_run(done, tmp_path / "copy")
+def test_compare_passes_over_a_cut_metrics_line(finished: Path, tmp_path: Path):
+    run = copy_run(finished, tmp_path / "copy")
     m = run / "metrics.jsonl"
     m.write_text(m.read_text() + '{"generation": 2, "tot')
     p = coevo("compare", str(run), "--no-evaluate", "--json")
@@ -184,14 +176,14 @@ def test_compare_passes_over_a_cut_metrics_line(done: Path, tmp_path: Path):
 
 
 @pytest.mark.parametrize("command", ["train", "report", "render", "render-terrain"])
-def test_an_output_under_a_file_is_one_line(done: Path, tmp_path: Path, command: str):
+def test_an_output_under_a_file_is_one_line(finished: Path, tmp_path: Path, command: str):
     """``--out`` below a regular file cannot be created: one line naming it, before any work."""
     blocker = tmp_path / "afile"
     blocker.write_bytes(b"keep")
     args = {
         "train": ["train", "--config", str(write_tiny(tmp_path)), "--out", str(blocker / "run"), "-q"],
-        "report": ["report", str(done), "--out", str(blocker / "rep"), "--no-evaluate", "-q"],
-        "render": ["render", "--archive", str(done), "--out", str(blocker / "x.gif")],
+        "report": ["report", str(finished), "--out", str(blocker / "rep"), "--no-evaluate", "-q"],
+        "render": ["render", "--archive", str(finished), "--out", str(blocker / "x.gif")],
         "render-terrain": ["render-terrain", "flat", "--out", str(blocker / "x.png")],
     }[command]
     p = coevo(*args, check=False)
