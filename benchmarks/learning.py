@@ -11,8 +11,12 @@ kept, and a finished run's committed files (no checkpoint) are measured as they 
 steps (the last archive entry added by then) is replayed on the 36 test terrains
 for ``--steps`` (1000: the study's yardstick) control steps with the run's env
 settings (``coevo evaluate --suite test``), and the median distance over the
-terrains is reported: per run, and per recipe the median over seeds. Prints a
-table, writes ``OUT/learning.json`` and ``OUT/learning.png``.
+terrains is reported: per run, and per recipe the median over seeds. Each run is
+measured as soon as it ends and ``OUT/learning.json`` rewritten then, so a cut
+invocation keeps what it measured; an invocation adds its runs to the ones an
+earlier invocation with the same ``--out`` wrote there (a (recipe, seed) measured
+again replaces its row). Prints the table of every run in ``OUT/learning.json``,
+and plots it to ``OUT/learning.png``.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import argparse
 import json
 import subprocess
 import sys
+import threading
 import warnings
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -93,33 +98,54 @@ def main() -> None:
         cfg, _, budget = spec.partition("@")
         recipes[name], budgets[name] = cfg, int(float(budget or args.budget))
     args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / "learning.json"
+    doc = json.loads(path.read_text()) if path.is_file() else {"budgets": {}, "recipes": {}, "results": {}}
+    if doc.get("steps", args.steps) != args.steps:
+        sys.exit(f"error: {path} holds {doc['steps']}-step distances; use --steps {doc['steps']} or another --out")
+    doc["steps"] = args.steps
+    doc["budgets"].update(budgets)
+    doc["recipes"].update(recipes)
+    milestones = sorted({*map(float, doc.get("milestones", [])), *args.milestones})
+    doc["milestones"] = milestones
+    lock = threading.Lock()
+
+    def measure(name: str, cfg: str, seed: int) -> None:
+        run = train(name, cfg, seed, budgets[name], args.out)
+        rows = {}
+        for m in milestones:
+            k = entry_at(run, m) if m <= budgets[name] else None
+            rows[f"{m:g}"] = {"entry": k, **(distance(run, k, args.steps) if k is not None
+                                            else {"median_distance": float("nan")})}
+        with lock:  # one writer at a time; the file is replaced whole
+            by_m = doc["results"].setdefault(name, {})
+            for m, row in rows.items():
+                by_m.setdefault(m, {})[str(seed)] = row
+            by_m.setdefault("minutes", {})[str(seed)] = round(minutes(run), 1)
+            tmp = path.with_suffix(".json.tmp")
+            tmp.write_text(json.dumps(doc, indent=1, allow_nan=True))
+            tmp.replace(path)
+
     # the largest budgets first, so that the longest runs start together
     todo = sorted(((name, cfg, seed) for name, cfg in recipes.items() for seed in args.seeds),
                   key=lambda t: -budgets[t[0]])
     with ThreadPoolExecutor(args.parallel) as pool:
-        runs = list(pool.map(lambda t: train(*t, budgets[t[0]], args.out), todo))
-    table: dict[str, dict[str, dict]] = {}
-    for (name, _, seed), run in zip(todo, runs):
-        for m in args.milestones:
-            k = entry_at(run, m) if m <= budgets[name] else None
-            row = distance(run, k, args.steps) if k is not None else {"median_distance": float("nan")}
-            table.setdefault(name, {}).setdefault(f"{m:g}", {})[str(seed)] = {"entry": k, **row}
-        table[name].setdefault("minutes", {})[str(seed)] = round(minutes(run), 1)
-    (args.out / "learning.json").write_text(json.dumps({"budgets": budgets, "steps": args.steps, "recipes": recipes,
-                                                        "results": table}, indent=1, allow_nan=True))
+        list(pool.map(lambda t: measure(*t), todo))
+    table = doc["results"]
     print(f"median distance on the 36 test terrains, {args.steps}-step episodes (m): per seed; median over seeds")
-    print("recipe".ljust(14) + "".join(f"{m:>26g}" for m in args.milestones))
+    print("recipe".ljust(14) + "".join(f"{m:>26g}" for m in milestones))
     for name, by_m in table.items():
+        seeds = sorted(by_m["minutes"], key=int)
         cells = []
-        for m in args.milestones:
-            d = [by_m[f"{m:g}"][str(s)]["median_distance"] for s in args.seeds]
+        for m in milestones:
+            d = [by_m.get(f"{m:g}", {}).get(s, {}).get("median_distance", float("nan")) for s in seeds]
             cells.append(f"{' / '.join(f'{x:.1f}' for x in d)} ({np.nanmedian(d):.1f})".rjust(26))
         print(name.ljust(14) + "".join(cells))
-        print("  minutes per run: " + " / ".join(f"{by_m['minutes'][str(s)]:.0f}" for s in args.seeds))
-    plot(table, args)
+        print(f"  seeds {' / '.join(seeds)}; minutes per run: "
+              + " / ".join(f"{by_m['minutes'][s]:.0f}" for s in seeds))
+    plot(table, milestones, args)
 
 
-def plot(table: dict, args) -> None:
+def plot(table: dict, milestones: list[float], args) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -127,8 +153,9 @@ def plot(table: dict, args) -> None:
 
     fig, ax = plt.subplots(figsize=(6, 4))
     for name, by_m in table.items():
-        ms = np.array(args.milestones)
-        d = np.array([[by_m[f"{m:g}"][str(s)]["median_distance"] for s in args.seeds] for m in ms])
+        ms = np.array(milestones)
+        seeds = sorted(by_m["minutes"], key=int)
+        d = np.array([[by_m.get(f"{m:g}", {}).get(s, {}).get("median_distance", np.nan) for s in seeds] for m in ms])
         line, = ax.plot(ms, np.nanmedian(d, axis=1), marker="o", label=name)
         for j in range(d.shape[1]):
             ax.scatter(ms, d[:, j], color=line.get_color(), alpha=0.4, s=12)
