@@ -96,11 +96,20 @@ class GenomeConfig(_Model):
 
     init_low: float = Field(-0.1, ge=-1e6, le=1e6, description="Lower end of the uniform initial genes.")
     init_high: float = Field(0.1, ge=-1e6, le=1e6, description="Upper end of the uniform initial genes.")
+    body_start: tuple[float, ...] | None = Field(
+        None,
+        description="The body every run starts from: 16 values in metres, in the fixed encoder's order (per leg "
+        "front_left, front_right, back_left, back_right: upper_length, upper_width, lower_length, lower_width), within "
+        "the morphology bounds; its genes are the initial mean's morphology genes (an invertible encoder: direct). "
+        "None: the morphology genes start uniform in [init_low, init_high] like the weights, a random body per seed.",
+    )
 
     @model_validator(mode="after")
     def _order(self) -> "GenomeConfig":
         if not self.init_low < self.init_high:
             raise ValueError("init_low must be < init_high")
+        if self.body_start is not None and len(self.body_start) != 16:
+            raise ValueError(f"body_start needs 16 values (metres), got {len(self.body_start)}")
         return self
 
 
@@ -232,6 +241,19 @@ class RunConfig(_Model):
         measured on, so also what ``evaluate``, ``compare``, ``render`` and ``report``
         replay an entry for unless told otherwise."""
         return self.training.validation_steps or self.env.episode_steps
+
+    @model_validator(mode="after")
+    def _body_start_encodable(self) -> "RunConfig":
+        start = self.genome.body_start
+        if start is None:
+            return self
+        if not getattr(ENCODERS.get(self.encoder.kind), "invertible", False) or self.encoder.kind == "fixed":
+            raise ValueError(f"genome.body_start: encoder {self.encoder.kind!r} cannot start from a given body "
+                             "(an invertible encoder with morphology genes is needed: direct)")
+        if not self.morphology.contains(start):
+            raise ValueError(f"genome.body_start: outside the morphology bounds (length {self.morphology.length}, "
+                             f"width {self.morphology.width} m)")
+        return self
 
     @model_validator(mode="after")
     def _restart_grows_popsize(self) -> "RunConfig":

@@ -111,6 +111,8 @@ class Algorithm:
             x0 = np.array(self.archive.phase_entries(phase)[-1].genome, dtype=np.float64)
         else:
             x0 = np.random.default_rng(child_seed(self.root, INIT, *key)).uniform(g.init_low, g.init_high, self.n_genes)
+            if g.body_start is not None:  # the weights as drawn; the body given
+                x0[N_PARAMS:] = self.encoder.encode(np.array([g.body_start], dtype=np.float64))[0]
         config = self.config.optimizer
         if restarts:  # λ grows from the replaced search's; σ starts again at sigma0
             config = restart.grown(config, self.optimizer.popsize, rc.popsize_factor)

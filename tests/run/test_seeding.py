@@ -5,6 +5,7 @@ algorithm uses where the docs say."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from coevo.run.algorithm import Algorithm
 from coevo.config import load_config
@@ -73,3 +74,30 @@ def test_the_same_seed_plans_the_same_generation_and_another_seed_does_not():
     assert [j.seed for j in pa.train.jobs] == [j.seed for j in pb.train.jobs]
     assert not np.array_equal(pa.genomes, pc.genomes)
     assert [j.seed for j in pa.train.jobs] != [j.seed for j in pc.train.jobs]
+
+
+BODY = (1.5, 0.2, 1.5, 0.1934, 1.5, 0.08, 1.5, 0.2, 1.5, 0.1649, 1.5, 0.1728, 1.5, 0.08, 1.5, 0.2)
+
+
+def test_a_body_start_sets_the_initial_body_and_keeps_the_weights_drawn():
+    from coevo.body.controller import N_PARAMS
+
+    plain = Algorithm(load_config(base=BASE))
+    started = Algorithm(load_config(base={**BASE, "genome": {"body_start": list(BODY)}}))
+    mean = np.asarray(started.optimizer.mean)
+    assert np.array_equal(mean[:N_PARAMS], np.asarray(plain.optimizer.mean)[:N_PARAMS])
+    assert np.allclose(started.encoder.decode(mean[None, N_PARAMS:])[0], BODY, rtol=0, atol=1e-12)
+    assert not np.allclose(plain.encoder.decode(np.asarray(plain.optimizer.mean)[None, N_PARAMS:])[0], BODY)
+
+
+@pytest.mark.parametrize("change, needle", [
+    ({"genome": {"body_start": list(BODY[:15])}}, "body_start needs 16 values"),
+    ({"genome": {"body_start": [2.0, *BODY[1:]]}}, "genome.body_start: outside the morphology bounds"),
+    ({"genome": {"body_start": list(BODY)}, "encoder": {"kind": "cppn"}}, "encoder 'cppn' cannot start"),
+    ({"genome": {"body_start": list(BODY)}, "encoder": {"kind": "fixed"}}, "encoder 'fixed' cannot start"),
+])
+def test_a_body_start_that_cannot_be_the_start_is_refused(change, needle):
+    from coevo.config import ConfigError
+
+    with pytest.raises(ConfigError, match=needle):
+        load_config(base={**BASE, **change})
