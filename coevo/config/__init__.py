@@ -96,13 +96,8 @@ class GenomeConfig(_Model):
 
     init_low: float = Field(-0.1, ge=-1e6, le=1e6, description="Lower end of the uniform initial genes.")
     init_high: float = Field(0.1, ge=-1e6, le=1e6, description="Upper end of the uniform initial genes.")
-    body_start: tuple[float, ...] | None = Field(
-        None,
-        description="The body every run starts from: 16 values in metres, in the fixed encoder's order (per leg "
-        "front_left, front_right, back_left, back_right: upper_length, upper_width, lower_length, lower_width), within "
-        "the morphology bounds; its genes are the initial mean's morphology genes (an invertible encoder: direct). "
-        "None: the morphology genes start uniform in [init_low, init_high] like the weights, a random body per seed.",
-    )
+    body_start: tuple[float, ...] | None = Field(None, description="The body every search starts from: 16 values, m, "
+        "in the fixed encoder's order, in bounds; an invertible encoder (direct). None: a random body per seed.")
 
     @model_validator(mode="after")
     def _order(self) -> "GenomeConfig":
@@ -248,8 +243,7 @@ class RunConfig(_Model):
         if start is None:
             return self
         if not getattr(ENCODERS.get(self.encoder.kind), "invertible", False) or self.encoder.kind == "fixed":
-            raise ValueError(f"genome.body_start: encoder {self.encoder.kind!r} cannot start from a given body "
-                             "(an invertible encoder with morphology genes is needed: direct)")
+            raise ValueError(f"genome.body_start: encoder {self.encoder.kind!r} cannot start from a given body (direct can)")
         if not self.morphology.contains(start):
             raise ValueError(f"genome.body_start: outside the morphology bounds (length {self.morphology.length}, "
                              f"width {self.morphology.width} m)")
