@@ -25,6 +25,7 @@ from pydantic.fields import FieldInfo
 from coevo.body.ant_settings import AntSettings
 from coevo.constraints import CONSTRAINTS
 from coevo.encoders import ENCODERS
+from coevo.encoders.base import N_MORPH
 from coevo.config.document import (  # noqa: F401  (re-exported: the loading half of the config)
     ConfigArgumentError, ConfigError, key_path, apply_overrides, flat_keys, parse_value, read_config_file,
 )
@@ -103,8 +104,8 @@ class GenomeConfig(_Model):
     def _order(self) -> "GenomeConfig":
         if not self.init_low < self.init_high:
             raise ValueError("init_low must be < init_high")
-        if self.body_start is not None and len(self.body_start) != 16:
-            raise ValueError(f"body_start needs 16 values (metres), got {len(self.body_start)}")
+        if self.body_start is not None and len(self.body_start) != N_MORPH:
+            raise ValueError(f"body_start needs {N_MORPH} values (metres), got {len(self.body_start)}")
         return self
 
 
@@ -236,18 +237,6 @@ class RunConfig(_Model):
         measured on, so also what ``evaluate``, ``compare``, ``render`` and ``report``
         replay an entry for unless told otherwise."""
         return self.training.validation_steps or self.env.episode_steps
-
-    @model_validator(mode="after")
-    def _body_start_encodable(self) -> "RunConfig":
-        start = self.genome.body_start
-        if start is None:
-            return self
-        if not getattr(ENCODERS.get(self.encoder.kind), "invertible", False) or self.encoder.kind == "fixed":
-            raise ValueError(f"genome.body_start: encoder {self.encoder.kind!r} cannot start from a given body (direct can)")
-        if not self.morphology.contains(start):
-            raise ValueError(f"genome.body_start: outside the morphology bounds (length {self.morphology.length}, "
-                             f"width {self.morphology.width} m)")
-        return self
 
     @model_validator(mode="after")
     def _restart_grows_popsize(self) -> "RunConfig":

@@ -156,7 +156,24 @@ def check_terrains(training: Any) -> None:
 
 def check_encoder(config: Any) -> None:
     """The run's encoder builds with the run's morphology bounds (e.g. a ``fixed`` body
-    inside them): its ValueError, naming the field, comes before any run directory."""
+    inside them), and ``genome.body_start`` is a body in the bounds that the encoder
+    gives back from its own genes: their ValueError, naming the field, comes before any
+    run directory."""
+    import numpy as np
+
     from coevo.encoders import build_encoder
 
-    build_encoder(config.encoder, config.morphology.lower, config.morphology.upper)
+    encoder = build_encoder(config.encoder, config.morphology.lower, config.morphology.upper)
+    start = config.genome.body_start
+    if start is None:
+        return
+    m = config.morphology
+    if not m.contains(start):
+        raise ValueError(f"genome.body_start: outside the morphology bounds (length {m.length}, width {m.width} m)")
+    body = np.array([start], dtype=np.float64)
+    try:
+        encodes = bool(np.allclose(encoder.decode(encoder.encode(body)), body, rtol=0, atol=1e-9))
+    except NotImplementedError:  # not invertible (cppn)
+        encodes = False
+    if not encodes:  # fixed: no genes, its own body back
+        raise ValueError(f"genome.body_start: encoder {config.encoder.kind!r} cannot start from a given body (direct can)")
