@@ -134,15 +134,20 @@ def main() -> None:
     print(f"median distance on the 36 test terrains, {args.steps}-step episodes (m): per seed; median over seeds")
     print("recipe".ljust(14) + "".join(f"{m:>26g}" for m in milestones))
     for name, by_m in table.items():
-        seeds = sorted(by_m["minutes"], key=int)
-        cells = []
-        for m in milestones:
-            d = [by_m.get(f"{m:g}", {}).get(s, {}).get("median_distance", float("nan")) for s in seeds]
-            cells.append(f"{' / '.join(f'{x:.1f}' for x in d)} ({np.nanmedian(d):.1f})".rjust(26))
+        seeds, d = distances(by_m, milestones)
+        cells = [f"{' / '.join(f'{x:.1f}' for x in row)} ({np.nanmedian(row):.1f})".rjust(26) for row in d]
         print(name.ljust(14) + "".join(cells))
         print(f"  seeds {' / '.join(seeds)}; minutes per run: "
               + " / ".join(f"{by_m['minutes'][s]:.0f}" for s in seeds))
     plot(table, milestones, args)
+
+
+def distances(by_m: dict, milestones: list[float]) -> tuple[list[str], np.ndarray]:
+    """A recipe's seeds (those with a run measured) and their median distances, one row
+    per milestone (NaN where a run has none there)."""
+    seeds = sorted(by_m["minutes"], key=int)
+    return seeds, np.array([[by_m.get(f"{m:g}", {}).get(s, {}).get("median_distance", np.nan) for s in seeds]
+                            for m in milestones], dtype=float)
 
 
 def plot(table: dict, milestones: list[float], args) -> None:
@@ -154,8 +159,7 @@ def plot(table: dict, milestones: list[float], args) -> None:
     fig, ax = plt.subplots(figsize=(6, 4))
     for name, by_m in table.items():
         ms = np.array(milestones)
-        seeds = sorted(by_m["minutes"], key=int)
-        d = np.array([[by_m.get(f"{m:g}", {}).get(s, {}).get("median_distance", np.nan) for s in seeds] for m in ms])
+        _, d = distances(by_m, milestones)
         line, = ax.plot(ms, np.nanmedian(d, axis=1), marker="o", label=name)
         for j in range(d.shape[1]):
             ax.scatter(ms, d[:, j], color=line.get_color(), alpha=0.4, s=12)
